@@ -1,0 +1,412 @@
+//! The arm file format (TOML via serde). The paper's arm (`data/paper_arm.toml`) is written in
+//! it, and so are users' arms. Every field, its unit and its default is documented here and
+//! in `docs/model-format.md`; unknown fields are errors. Errors name the file, the field and
+//! the value.
+
+use crate::error::{Error, Result};
+use crate::friction::{Friction, FrictionLaw};
+use crate::hydro::Cylinder;
+use crate::model::{Joint, Link, Model};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use serde::Deserialize;
+
+/// Top level of an arm file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmFile {
+    /// Model name. Default: the file stem.
+    pub name: Option<String>,
+    /// Time step h (s). Default 0.001 (1 kHz, MODEL.md §7).
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Gravity in the base frame (m/s²). Default [0, 0, −9.7988] (MODEL.md §1).
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Gauss–Legendre points per cylinder, 1–8. Default 4 (MODEL.md §6).
+    #[serde(default = "default_gauss")]
+    pub gauss_points: usize,
+    /// Water properties. Default: density 1000 kg/m³, no current.
+    #[serde(default)]
+    pub water: WaterSpec,
+    /// Defaults for every joint and link.
+    #[serde(default)]
+    pub defaults: DefaultsSpec,
+    /// The joints, base to tip: `[[joint]]` tables.
+    pub joint: Vec<JointSpec>,
+}
+
+fn default_dt() -> f64 {
+    0.001
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.7988]
+}
+fn default_gauss() -> usize {
+    4
+}
+
+/// `[water]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaterSpec {
+    /// ρ_w (kg/m³). Default 1000. 0 means "in air" (no buoyancy, drag or added mass).
+    #[serde(default = "default_water_density")]
+    pub density: f64,
+    /// Uniform current in the base frame (m/s). Default [0, 0, 0].
+    #[serde(default)]
+    pub current: [f64; 3],
+}
+fn default_water_density() -> f64 {
+    1000.0
+}
+impl Default for WaterSpec {
+    fn default() -> Self {
+        WaterSpec { density: 1000.0, current: [0.0; 3] }
+    }
+}
+
+/// `[defaults]`: values every joint/link takes unless it sets its own.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DefaultsSpec {
+    /// τ_max (N·m). Default 100.
+    #[serde(default = "d_torque")]
+    pub torque_limit: f64,
+    /// Position limits (rad). Default ±170° = ±2.9671.
+    #[serde(default = "d_limits")]
+    pub position_limits: [f64; 2],
+    /// Divergence speed (rad/s). Default 3.
+    #[serde(default = "d_vel")]
+    pub velocity_limit: f64,
+    /// Link density ρ_arm (kg/m³) for buoyancy. Default: none (no buoyancy).
+    pub density: Option<f64>,
+    /// C_D. Default 1.2.
+    #[serde(default = "d_cd")]
+    pub drag_coefficient: f64,
+    /// C_A. Default 1.0.
+    #[serde(default = "d_ca")]
+    pub added_mass_coefficient: f64,
+    /// Friction sign regularisation ε (rad/s). Default 0.02.
+    #[serde(default = "d_eps")]
+    pub friction_epsilon: f64,
+    /// Speed above which friction continues linearly (rad/s). Default 2.
+    #[serde(default = "d_lin")]
+    pub friction_linear_above: f64,
+    /// Reference speed of the normalised friction law (rad/s); absent: the literal law.
+    pub friction_omega_ref: Option<f64>,
+}
+fn d_torque() -> f64 {
+    100.0
+}
+fn d_limits() -> [f64; 2] {
+    let l = 170f64.to_radians();
+    [-l, l]
+}
+fn d_vel() -> f64 {
+    3.0
+}
+fn d_cd() -> f64 {
+    1.2
+}
+fn d_ca() -> f64 {
+    1.0
+}
+fn d_eps() -> f64 {
+    0.02
+}
+fn d_lin() -> f64 {
+    2.0
+}
+impl Default for DefaultsSpec {
+    fn default() -> Self {
+        DefaultsSpec {
+            torque_limit: d_torque(),
+            position_limits: d_limits(),
+            velocity_limit: d_vel(),
+            density: None,
+            drag_coefficient: d_cd(),
+            added_mass_coefficient: d_ca(),
+            friction_epsilon: d_eps(),
+            friction_linear_above: d_lin(),
+            friction_omega_ref: None,
+        }
+    }
+}
+
+/// Craig's modified DH parameters of a joint: Rx(α) Tx(a) Rz(θ) Tz(d).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DhSpec {
+    /// α_{i−1} (rad).
+    pub alpha: f64,
+    /// a_{i−1} (m).
+    pub a: f64,
+    /// d_i (m).
+    pub d: f64,
+}
+
+/// A joint placement as in URDF: translation then roll-pitch-yaw (fixed axes X, Y, Z).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OriginSpec {
+    /// Translation (m). Default 0.
+    #[serde(default)]
+    pub xyz: [f64; 3],
+    /// Roll, pitch, yaw (rad). Default 0.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// `[joint.friction]`, eqs. (14)–(17): each pair is [value at 0 °C, slope per °C].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// [f_c0 (N·m), f_c1 (N·m/°C)].
+    pub coulomb: [f64; 2],
+    /// [f_v0, f_v1].
+    pub viscous: [f64; 2],
+    /// [δ0, δ1 (1/°C)].
+    pub exponent: [f64; 2],
+}
+
+/// One `[[joint]]` table (a revolute joint and the link it moves).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    /// Name. Default `joint{i+1}`.
+    pub name: Option<String>,
+    /// Modified DH placement (give this or `origin`).
+    pub dh: Option<DhSpec>,
+    /// URDF-like placement (give this or `dh`).
+    pub origin: Option<OriginSpec>,
+    /// Rotation axis in the joint frame. Default [0, 0, 1].
+    pub axis: Option<[f64; 3]>,
+    /// Rotor inertia I_motor (kg·m²). Default 0.
+    #[serde(default)]
+    pub armature: f64,
+    /// τ_max (N·m). Default `[defaults].torque_limit`.
+    pub torque_limit: Option<f64>,
+    /// (rad). Default `[defaults].position_limits`.
+    pub position_limits: Option<[f64; 2]>,
+    /// (rad/s). Default `[defaults].velocity_limit`.
+    pub velocity_limit: Option<f64>,
+    /// Friction law. Default: none.
+    pub friction: Option<FrictionSpec>,
+    /// The link this joint moves.
+    pub link: LinkSpec,
+}
+
+/// `[joint.link]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSpec {
+    /// Name. Default `link{i+1}`.
+    pub name: Option<String>,
+    /// Mass (kg).
+    pub mass: f64,
+    /// COM in the link frame (m). Default 0.
+    #[serde(default)]
+    pub com: [f64; 3],
+    /// [I_xx, I_xy, I_xz, I_yy, I_yz, I_zz] (kg·m²), positive products convention
+    /// (the tensor's off-diagonal entries, as in URDF).
+    pub inertia: [f64; 6],
+    /// "origin" (about the link frame origin, as Table 1) or "com". Default "com".
+    #[serde(default = "default_about")]
+    pub inertia_about: String,
+    /// ρ_arm (kg/m³). Default `[defaults].density`.
+    pub density: Option<f64>,
+    /// Morison cylinder. Default: none.
+    pub cylinder: Option<CylinderSpec>,
+}
+fn default_about() -> String {
+    "com".into()
+}
+
+/// `[joint.link.cylinder]`, MODEL.md §6.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderSpec {
+    /// Start point in the link frame (m).
+    pub start: [f64; 3],
+    /// Axis direction (normalised on load).
+    pub axis: [f64; 3],
+    /// L (m).
+    pub length: f64,
+    /// D (m).
+    pub diameter: f64,
+    /// A (m²). Default π D²/4.
+    pub area: Option<f64>,
+    /// C_D. Default `[defaults].drag_coefficient`.
+    pub drag_coefficient: Option<f64>,
+    /// C_A. Default `[defaults].added_mass_coefficient`.
+    pub added_mass_coefficient: Option<f64>,
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// Rotation of URDF roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll).
+pub fn rpy_rotation(rpy: [f64; 3]) -> Matrix3<f64> {
+    Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).into_inner()
+}
+
+/// Symmetric inertia tensor from [xx, xy, xz, yy, yz, zz].
+pub fn inertia_tensor(i: [f64; 6]) -> Matrix3<f64> {
+    Matrix3::new(i[0], i[1], i[2], i[1], i[3], i[4], i[2], i[4], i[5])
+}
+
+fn toml_error(file: &str, text: &str, e: toml::de::Error) -> Error {
+    let (field, value, line) = match e.span() {
+        Some(span) => {
+            let start = text[..span.start.min(text.len())].rfind('\n').map(|p| p + 1).unwrap_or(0);
+            let end = text[span.start.min(text.len())..].find('\n').map(|p| p + span.start).unwrap_or(text.len());
+            let line_no = text[..start].matches('\n').count() + 1;
+            let l = text[start..end].trim();
+            let (k, v) = l.split_once('=').map(|(k, v)| (k.trim(), v.trim())).unwrap_or((l, ""));
+            let snippet = text[span.start.min(text.len())..span.end.min(text.len())].trim();
+            (k.to_string(), if v.is_empty() { snippet.to_string() } else { v.to_string() }, line_no)
+        }
+        None => ("<document>".into(), String::new(), 0),
+    };
+    Error::Config { file: file.into(), field, value, expected: format!("{} (line {line})", e.message().trim()) }
+}
+
+/// Parse an arm file's text. `file` is used in error messages.
+pub fn model_from_toml_str(text: &str, file: &str) -> Result<Model> {
+    let spec: ArmFile = toml::from_str(text).map_err(|e| toml_error(file, text, e))?;
+    build(spec, file)
+}
+
+/// Read and parse an arm file.
+pub fn model_from_file(path: &std::path::Path) -> Result<Model> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Io { path: file.clone(), message: e.to_string() })?;
+    model_from_toml_str(&text, &file)
+}
+
+fn build(spec: ArmFile, file: &str) -> Result<Model> {
+    let cfg = |field: String, value: String, expected: &str| Error::Config {
+        file: file.into(),
+        field,
+        value,
+        expected: expected.into(),
+    };
+    let d = &spec.defaults;
+    let mut joints = vec![];
+    let mut links = vec![];
+    if spec.joint.is_empty() || spec.joint.len() > crate::model::MAX_DOF {
+        return Err(cfg("joint".into(), format!("{} tables", spec.joint.len()), "1 to 12 [[joint]] tables"));
+    }
+    for (i, j) in spec.joint.iter().enumerate() {
+        let jf = |f: &str| format!("joint[{i}].{f}");
+        let (rot, trans) = match (&j.dh, &j.origin) {
+            (Some(dh), None) => {
+                // Modified DH, MODEL.md §1–§2: Rx(α_{i−1}) Tx(a_{i−1}) then Tz(d_i) along the new z.
+                let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), dh.alpha).into_inner();
+                (rx, Vector3::new(dh.a, 0.0, 0.0) + rx * Vector3::new(0.0, 0.0, dh.d))
+            }
+            (None, Some(o)) => (rpy_rotation(o.rpy), v3(o.xyz)),
+            (None, None) => (Matrix3::identity(), Vector3::zeros()),
+            (Some(_), Some(_)) => return Err(cfg(jf("dh"), "dh and origin".into(), "either `dh` or `origin`, not both")),
+        };
+        let axis = v3(j.axis.unwrap_or([0.0, 0.0, 1.0]));
+        if !(axis.norm() > 1e-12) || axis.iter().any(|v| !v.is_finite()) {
+            return Err(cfg(jf("axis"), format!("{:?}", j.axis), "a non-zero direction"));
+        }
+        let friction = match &j.friction {
+            Some(f) => Friction {
+                coulomb: f.coulomb,
+                viscous: f.viscous,
+                exponent: f.exponent,
+                epsilon: d.friction_epsilon,
+                linear_above: d.friction_linear_above,
+                law: match d.friction_omega_ref {
+                    Some(w) => FrictionLaw::Normalized { omega_ref: w },
+                    None => FrictionLaw::Literal,
+                },
+            },
+            None => Friction { epsilon: d.friction_epsilon, linear_above: d.friction_linear_above, ..Friction::none() },
+        };
+        joints.push(Joint {
+            name: j.name.clone().unwrap_or(format!("joint{}", i + 1)),
+            placement_rotation: rot,
+            placement_translation: trans,
+            axis: axis.normalize(),
+            armature: j.armature,
+            friction,
+            torque_limit: j.torque_limit.unwrap_or(d.torque_limit),
+            position_limits: j.position_limits.unwrap_or(d.position_limits),
+            velocity_limit: j.velocity_limit.unwrap_or(d.velocity_limit),
+        });
+        let l = &j.link;
+        let lf = |f: &str| format!("joint[{i}].link.{f}");
+        let com = v3(l.com);
+        let tensor = inertia_tensor(l.inertia);
+        let inertia_com = match l.inertia_about.as_str() {
+            "com" => tensor,
+            // MODEL.md §3: Table 1's tensors are about the origin: I_C = I_O − m(|c|²𝟙 − c cᵀ).
+            "origin" => tensor - l.mass * (Matrix3::identity() * com.norm_squared() - com * com.transpose()),
+            other => return Err(cfg(lf("inertia_about"), format!("{other:?}"), "\"com\" or \"origin\"")),
+        };
+        let cylinder = match &l.cylinder {
+            Some(c) => {
+                let ax = v3(c.axis);
+                if !(ax.norm() > 1e-12) {
+                    return Err(cfg(lf("cylinder.axis"), format!("{:?}", c.axis), "a non-zero direction"));
+                }
+                Some(Cylinder {
+                    start: v3(c.start),
+                    axis: ax.normalize(),
+                    length: c.length,
+                    diameter: c.diameter,
+                    area: c.area.unwrap_or(std::f64::consts::PI * c.diameter * c.diameter / 4.0),
+                    drag_coefficient: c.drag_coefficient.unwrap_or(d.drag_coefficient),
+                    added_mass_coefficient: c.added_mass_coefficient.unwrap_or(d.added_mass_coefficient),
+                })
+            }
+            None => None,
+        };
+        links.push(Link {
+            name: l.name.clone().unwrap_or(format!("link{}", i + 1)),
+            mass: l.mass,
+            com,
+            inertia_com,
+            density: l.density.or(d.density).unwrap_or(f64::INFINITY),
+            cylinder,
+        });
+    }
+    let name = spec.name.clone().unwrap_or_else(|| {
+        std::path::Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or("arm".into())
+    });
+    Model::new(name, joints, links, v3(spec.gravity), spec.water.density, v3(spec.water.current), spec.dt, spec.gauss_points)
+        .map_err(|e| match e {
+            Error::InvalidParameter { name, value, expected } => Error::Config {
+                file: file.into(),
+                field: rename_field(&name),
+                value,
+                expected,
+            },
+            other => other,
+        })
+}
+
+/// Model::new's field names (`links[i].x`, `joints[i].x`) in the file's terms.
+fn rename_field(name: &str) -> String {
+    if let Some(rest) = name.strip_prefix("links[") {
+        let (idx, tail) = rest.split_once(']').unwrap_or((rest, ""));
+        return format!("joint[{idx}].link{tail}");
+    }
+    if let Some(rest) = name.strip_prefix("joints[") {
+        return format!("joint[{rest}");
+    }
+    name.to_string()
+}
+
+/// The seed paper's arm, MODEL.md §2–§9, from the shipped data file `data/paper_arm.toml`.
+pub fn paper_model() -> Model {
+    model_from_toml_str(PAPER_ARM_TOML, "paper_arm.toml").expect("the shipped paper_arm.toml is valid (tested)")
+}
+
+/// The text of the shipped paper-arm file.
+pub const PAPER_ARM_TOML: &str = include_str!("../data/paper_arm.toml");

@@ -1,0 +1,190 @@
+//! Thermal nonlinear joint friction, eqs. (14)–(17), MODEL.md §4.
+//!
+//! τ_f = [f_c(K) + f_v(K) |q̇|^δ(K)] · sgn_ε(q̇), with f_c = f_c0 + f_c1 K,
+//! f_v = f_v0 + f_v1 K, δ = δ0 + δ1 K (K in °C). sgn_ε(x) = tanh(x/ε) regularises the sign
+//! at rest; above |q̇| = `linear_above` the power law continues linearly (C¹), so that an
+//! exploring agent cannot reach absurd torques.
+
+/// How the viscous power is taken.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FrictionLaw {
+    /// |q̇|^δ with q̇ in rad/s, the paper's literal law (default).
+    Literal,
+    /// (|q̇|/ω_ref)^δ, the normalised-velocity variant (MODEL.md §4).
+    Normalized {
+        /// Reference speed ω_ref (rad/s).
+        omega_ref: f64,
+    },
+}
+
+/// Friction parameters of one joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Friction {
+    /// Coulomb level [f_c0 (N·m), f_c1 (N·m/°C)], eq. (15).
+    pub coulomb: [f64; 2],
+    /// Viscous gain [f_v0, f_v1], eq. (16).
+    pub viscous: [f64; 2],
+    /// Viscous exponent [δ0, δ1 (1/°C)], eq. (17).
+    pub exponent: [f64; 2],
+    /// Sign regularisation ε (rad/s): sgn_ε(x) = tanh(x/ε).
+    pub epsilon: f64,
+    /// Speed above which the power law is continued linearly (rad/s).
+    pub linear_above: f64,
+    /// Literal or normalised law.
+    pub law: FrictionLaw,
+}
+
+impl Default for Friction {
+    fn default() -> Self {
+        Friction::none()
+    }
+}
+
+impl Friction {
+    /// No friction.
+    pub fn none() -> Self {
+        Friction {
+            coulomb: [0.0; 2],
+            viscous: [0.0; 2],
+            exponent: [1.0, 0.0],
+            epsilon: 0.02,
+            linear_above: 2.0,
+            law: FrictionLaw::Literal,
+        }
+    }
+
+    pub(crate) fn validate(&self, field: &str) -> crate::Result<()> {
+        let bad = |name: &str, value: String, expected: &str| crate::Error::InvalidParameter {
+            name: format!("{field}.{name}"),
+            value,
+            expected: expected.into(),
+        };
+        let all = self.coulomb.iter().chain(&self.viscous).chain(&self.exponent);
+        if all.clone().any(|v| !v.is_finite()) {
+            return Err(bad("coefficients", format!("{:?}", all.collect::<Vec<_>>()), "finite numbers"));
+        }
+        if !(self.epsilon > 0.0) {
+            return Err(bad("epsilon", self.epsilon.to_string(), "> 0 rad/s"));
+        }
+        if !(self.linear_above > 0.0) {
+            return Err(bad("linear_above", self.linear_above.to_string(), "> 0 rad/s"));
+        }
+        if let FrictionLaw::Normalized { omega_ref } = self.law {
+            if !(omega_ref > 0.0) {
+                return Err(bad("omega_ref", omega_ref.to_string(), "> 0 rad/s"));
+            }
+        }
+        Ok(())
+    }
+
+    /// All coefficients scaled by `s` (domain randomisation).
+    pub fn scaled(&self, s: f64) -> Friction {
+        let mut f = *self;
+        f.coulomb = [f.coulomb[0] * s, f.coulomb[1] * s];
+        f.viscous = [f.viscous[0] * s, f.viscous[1] * s];
+        f
+    }
+
+    /// (f_c, f_v, δ) at temperature `k` (°C), eqs. (15)–(17).
+    #[inline]
+    pub fn coefficients(&self, k: f64) -> (f64, f64, f64) {
+        (
+            self.coulomb[0] + self.coulomb[1] * k,
+            self.viscous[0] + self.viscous[1] * k,
+            self.exponent[0] + self.exponent[1] * k,
+        )
+    }
+
+    /// The viscous shape g(|q̇|) = |q̇|^δ (or normalised), with its derivative, continued
+    /// linearly (C¹) above `linear_above`.
+    #[inline]
+    fn shape(&self, speed: f64, delta: f64) -> (f64, f64) {
+        let scale = match self.law {
+            FrictionLaw::Literal => 1.0,
+            FrictionLaw::Normalized { omega_ref } => 1.0 / omega_ref,
+        };
+        let power = |x: f64| -> (f64, f64) {
+            let xs = x * scale;
+            if xs <= 0.0 {
+                return (0.0, if delta < 1.0 { f64::MAX.sqrt() } else if delta == 1.0 { scale } else { 0.0 });
+            }
+            let p = xs.powf(delta);
+            (p, delta * p / xs * scale)
+        };
+        if speed <= self.linear_above {
+            power(speed)
+        } else {
+            let (g0, d0) = power(self.linear_above);
+            (g0 + d0 * (speed - self.linear_above), d0)
+        }
+    }
+
+    /// Friction torque τ_f(q̇, K) (N·m), eq. (14), and its slope ∂τ_f/∂q̇ ≥ 0 (N·m·s/rad)
+    /// for the semi-implicit integrator (MODEL.md §7).
+    #[inline]
+    pub fn torque_and_slope(&self, qd: f64, k: f64) -> (f64, f64) {
+        let (fc, fv, delta) = self.coefficients(k);
+        let speed = qd.abs();
+        let (g, dg) = self.shape(speed, delta);
+        let level = fc + fv * g;
+        let t = (qd / self.epsilon).tanh();
+        let sech2 = 1.0 - t * t;
+        let tau = level * t;
+        // d/dq̇ [level(|q̇|) tanh(q̇/ε)] = fv g'(|q̇|) sgn(q̇) tanh + level sech²/ε
+        let slope = fv * dg * t.abs() + level * sech2 / self.epsilon;
+        (tau, slope.max(0.0))
+    }
+
+    /// Friction torque τ_f(q̇, K) (N·m), eq. (14).
+    #[inline]
+    pub fn torque(&self, qd: f64, k: f64) -> f64 {
+        self.torque_and_slope(qd, k).0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper_joint2() -> Friction {
+        Friction {
+            coulomb: [42.0, -0.001],
+            viscous: [0.56, 0.0058],
+            exponent: [15.2, -0.23],
+            ..Friction::none()
+        }
+    }
+
+    #[test]
+    fn literal_law_matches_model_md_numbers() {
+        // MODEL.md §4: joint 2 at 15 °C: f_v = 0.647, δ = 11.75: viscous part 0.647 N·m at
+        // 1 rad/s, 0.647·1.5^11.75 = 75.9 at 1.5 and 0.647·2^11.75 = 2228 at 2 (MODEL.md rounds
+        // these to 71 and 2080, which are ~7 % low).
+        let f = paper_joint2();
+        let fc = 42.0 - 0.001 * 15.0;
+        let visc = |v: f64| f.torque(v, 15.0) - fc * (v / 0.02).tanh();
+        assert!((visc(1.0) - 0.647).abs() < 1e-9, "{}", visc(1.0));
+        assert!((visc(1.5) - 75.854).abs() < 0.01, "{}", visc(1.5));
+        assert!((visc(2.0) - 2228.0).abs() < 1.0, "{}", visc(2.0));
+    }
+
+    #[test]
+    fn slope_matches_finite_difference_and_continuation_is_c1() {
+        let f = paper_joint2();
+        for &v in &[-2.5, -1.3, -0.01, 0.0, 0.003, 0.5, 1.99, 2.0, 2.01, 3.0] {
+            let h = 1e-6;
+            let fd = (f.torque(v + h, 25.0) - f.torque(v - h, 25.0)) / (2.0 * h);
+            let (_, s) = f.torque_and_slope(v, 25.0);
+            assert!((fd - s).abs() <= 1e-5 * s.abs().max(1.0), "v={v}: fd {fd} vs {s}");
+        }
+    }
+
+    #[test]
+    fn odd_in_velocity() {
+        let f = paper_joint2();
+        for &v in &[0.1, 0.7, 1.4, 2.6] {
+            assert_eq!(f.torque(v, 20.0), -f.torque(-v, 20.0));
+        }
+    }
+}

@@ -1,0 +1,37 @@
+//! # uwarm-core
+//!
+//! The simulation core of the underwater-arm control benchmark: a serial revolute manipulator
+//! in water as specified by `MODEL.md` after Fu et al., "Adaptive sliding mode control of
+//! underwater manipulator based on nonlinear dynamics model compensation" (equations
+//! (1)–(45) cited by number):
+//!
+//! - [`Model`] (immutable), [`Data`] (preallocated workspace), [`State`] (episode), after
+//!   Pinocchio's split;
+//! - algorithms with Pinocchio's names: [`rnea`], [`crba`], [`nonlinear_effects`],
+//!   [`generalized_gravity`], [`forward_dynamics`];
+//! - Morison hydrodynamics ([`hydro`]), thermal friction ([`friction`]), disturbances
+//!   ([`disturbance`]), Fourier trajectories ([`trajectory`]);
+//! - the [`Simulator`] with the semi-implicit integrator of MODEL.md §7.
+
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod disturbance;
+pub mod dynamics;
+pub mod error;
+pub mod friction;
+pub mod hydro;
+pub mod model;
+pub mod sim;
+pub mod trajectory;
+pub mod urdf;
+
+pub use config::{model_from_file, model_from_toml_str, paper_model};
+pub use disturbance::{Disturbance, DisturbanceComponent, DisturbanceKind, TemperatureSchedule};
+pub use dynamics::{crba, forward_dynamics, generalized_gravity, mechanical_energy, nonlinear_effects, rnea, Breakdown, Data};
+pub use error::{Error, Result};
+pub use friction::{Friction, FrictionLaw};
+pub use hydro::Cylinder;
+pub use model::{Effects, Joint, Link, Model};
+pub use sim::{Integrator, Simulator, State, StepRecord};
+pub use trajectory::FourierTrajectory;

@@ -1,0 +1,332 @@
+//! The immutable arm [`Model`]: a serial chain of revolute joints with per-link rigid-body
+//! inertia, rotor inertia (armature), friction law, hydrodynamic cylinder and buoyancy
+//! density, limits, gravity, water and time step (MODEL.md §2–§7).
+//!
+//! A `Model` is built once (from the paper's data file, a user TOML file or a URDF) and
+//! never changes; algorithms write into a separate [`crate::Data`]. Share it between many
+//! simulators behind an `Arc`.
+
+use crate::friction::Friction;
+use crate::hydro::Cylinder;
+use nalgebra::{Matrix3, Vector3};
+
+/// Which physical effects the algorithms include. All on by default; switch them off for
+/// analysis (e.g. the "dry" model of the identification, MODEL.md §10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Effects {
+    /// Morison drag, eq. (18), MODEL.md §6.
+    pub drag: bool,
+    /// Added mass, eq. (18), MODEL.md §6 (implicit, in the mass matrix).
+    pub added_mass: bool,
+    /// Buoyancy, eqs. (19)–(20), MODEL.md §5.
+    pub buoyancy: bool,
+    /// Joint friction, eqs. (14)–(17), MODEL.md §4.
+    pub friction: bool,
+}
+
+impl Default for Effects {
+    fn default() -> Self {
+        Effects { drag: true, added_mass: true, buoyancy: true, friction: true }
+    }
+}
+
+impl Effects {
+    /// Everything off but rigid-body dynamics and rotor inertia.
+    pub fn dry_frictionless() -> Self {
+        Effects { drag: false, added_mass: false, buoyancy: false, friction: false }
+    }
+    /// The identification model of MODEL.md §10: no water, friction on.
+    pub fn dry() -> Self {
+        Effects { drag: false, added_mass: false, buoyancy: false, friction: true }
+    }
+}
+
+/// One rigid link (the body moved by joint i), in its own frame i.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Link {
+    /// Link name.
+    pub name: String,
+    /// Mass m (kg), Table 1.
+    pub mass: f64,
+    /// Centre of mass c in frame i (m), Table 1.
+    pub com: Vector3<f64>,
+    /// Rotational inertia about the COM, in frame i axes (kg·m²). MODEL.md §3: Table 1's
+    /// tensors are about the frame origin and are converted with I_C = I_O − m(|c|²𝟙 − c cᵀ).
+    pub inertia_com: Matrix3<f64>,
+    /// Material density ρ_arm for buoyancy (kg/m³), eq. (19); `f64::INFINITY` for none.
+    pub density: f64,
+    /// The Morison cylinder of the link, MODEL.md §6 (None: no hydrodynamic loading).
+    pub cylinder: Option<Cylinder>,
+}
+
+impl Link {
+    /// Rotational inertia about the frame origin, I_O = I_C + m(|c|²𝟙 − c cᵀ) (parallel axes).
+    pub fn inertia_origin(&self) -> Matrix3<f64> {
+        let c = self.com;
+        self.inertia_com + self.mass * (Matrix3::identity() * c.norm_squared() - c * c.transpose())
+    }
+}
+
+/// One revolute joint: a fixed placement from the parent frame, then a rotation about `axis`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// Joint name.
+    pub name: String,
+    /// Rotation of the joint frame (at q = 0) relative to the parent frame.
+    pub placement_rotation: Matrix3<f64>,
+    /// Origin of the joint frame in the parent frame (m).
+    pub placement_translation: Vector3<f64>,
+    /// Unit rotation axis, in the joint frame (z for modified DH).
+    pub axis: Vector3<f64>,
+    /// Reflected rotor inertia I_motor (kg·m²), eqs. (13), (33): adds diag(I_motor) q̈.
+    pub armature: f64,
+    /// Friction law, eqs. (14)–(17).
+    pub friction: Friction,
+    /// Torque limit τ_max (N·m), MODEL.md §7: commands are clipped to ±τ_max.
+    pub torque_limit: f64,
+    /// Position limits [lower, upper] (rad), MODEL.md §7.
+    pub position_limits: [f64; 2],
+    /// Speed above which the state counts as diverged (rad/s), MODEL.md §7.
+    pub velocity_limit: f64,
+}
+
+/// The immutable arm model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// Model name.
+    pub name: String,
+    /// Joints, base to tip; joint i moves link i.
+    pub joints: Vec<Joint>,
+    /// Links, one per joint.
+    pub links: Vec<Link>,
+    /// Gravity vector in the base frame (m/s²), MODEL.md §1: (0, 0, −9.7988).
+    pub gravity: Vector3<f64>,
+    /// Water density ρ_w (kg/m³), MODEL.md §1.
+    pub water_density: f64,
+    /// Uniform water current in the base frame (m/s), MODEL.md §6.
+    pub current: Vector3<f64>,
+    /// Time step h (s), MODEL.md §7: 1 kHz.
+    pub dt: f64,
+    /// Effects the algorithms include.
+    pub effects: Effects,
+    /// Gauss–Legendre points per cylinder (1–8), MODEL.md §6.
+    pub gauss_points: usize,
+    /// Per link: Gauss points r_k (link frame) and weights w_k (m), precomputed.
+    pub(crate) strips: Vec<Vec<(Vector3<f64>, f64)>>,
+    /// Per link: added-mass spatial inertia Λ (6×6, (linear, angular), about the origin).
+    pub(crate) added_mass_inertia: Vec<nalgebra::Matrix6<f64>>,
+    /// Per link: rotational inertia about the origin I_O (3×3), precomputed.
+    pub(crate) inertia_origin: Vec<Matrix3<f64>>,
+    /// Per link: rigid-body spatial inertia (6×6, (linear, angular), about the origin).
+    pub(crate) rigid_inertia: Vec<nalgebra::Matrix6<f64>>,
+}
+
+/// Maximum number of joints.
+pub const MAX_DOF: usize = 12;
+
+impl Model {
+    /// Assemble and validate a model; precomputes the strip quadrature and added-mass inertias.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        joints: Vec<Joint>,
+        links: Vec<Link>,
+        gravity: Vector3<f64>,
+        water_density: f64,
+        current: Vector3<f64>,
+        dt: f64,
+        gauss_points: usize,
+    ) -> crate::Result<Model> {
+        use crate::Error::InvalidParameter as Bad;
+        let bad = |name: &str, value: String, expected: &str| Bad {
+            name: name.to_string(),
+            value,
+            expected: expected.to_string(),
+        };
+        let n = joints.len();
+        if n == 0 || n > MAX_DOF {
+            return Err(bad("number of joints", n.to_string(), "1 to 12 revolute joints"));
+        }
+        if links.len() != n {
+            return Err(bad("number of links", links.len().to_string(), "one link per joint"));
+        }
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(bad("dt", dt.to_string(), "a positive time step in seconds"));
+        }
+        if !(1..=8).contains(&gauss_points) {
+            return Err(bad("gauss_points", gauss_points.to_string(), "1 to 8"));
+        }
+        if !(water_density >= 0.0 && water_density.is_finite()) {
+            return Err(bad("water_density", water_density.to_string(), "a density ≥ 0 kg/m³"));
+        }
+        for (i, l) in links.iter().enumerate() {
+            if !(l.mass >= 0.0 && l.mass.is_finite()) {
+                return Err(bad(&format!("links[{i}].mass"), l.mass.to_string(), "a mass ≥ 0 kg"));
+            }
+            if !(l.density > 0.0) {
+                return Err(bad(&format!("links[{i}].density"), l.density.to_string(), "a density > 0 kg/m³"));
+            }
+            let e = l.inertia_com.symmetric_eigenvalues();
+            if e.iter().any(|v| *v < -1e-12) || l.inertia_com.iter().any(|v| !v.is_finite()) {
+                return Err(bad(
+                    &format!("links[{i}].inertia"),
+                    format!("{:?}", l.inertia_com.as_slice()),
+                    "a positive semi-definite inertia about the COM",
+                ));
+            }
+        }
+        for (i, l) in links.iter().enumerate() {
+            if let Some(c) = &l.cylinder {
+                c.validate(&format!("links[{i}].cylinder"))?;
+            }
+        }
+        for (i, j) in joints.iter().enumerate() {
+            if (j.axis.norm() - 1.0).abs() > 1e-9 {
+                return Err(bad(&format!("joints[{i}].axis"), format!("{:?}", j.axis.as_slice()), "a unit vector"));
+            }
+            if !(j.armature >= 0.0) {
+                return Err(bad(&format!("joints[{i}].armature"), j.armature.to_string(), "≥ 0 kg·m²"));
+            }
+            if !(j.torque_limit > 0.0) {
+                return Err(bad(&format!("joints[{i}].torque_limit"), j.torque_limit.to_string(), "> 0 N·m"));
+            }
+            if !(j.position_limits[0] < j.position_limits[1]) {
+                return Err(bad(
+                    &format!("joints[{i}].position_limits"),
+                    format!("{:?}", j.position_limits),
+                    "lower < upper (rad)",
+                ));
+            }
+            if !(j.velocity_limit > 0.0) {
+                return Err(bad(&format!("joints[{i}].velocity_limit"), j.velocity_limit.to_string(), "> 0 rad/s"));
+            }
+            j.friction.validate(&format!("joints[{i}].friction"))?;
+        }
+        let mut m = Model {
+            name,
+            joints,
+            links,
+            gravity,
+            water_density,
+            current,
+            dt,
+            effects: Effects::default(),
+            gauss_points,
+            strips: vec![],
+            added_mass_inertia: vec![],
+            inertia_origin: vec![],
+            rigid_inertia: vec![],
+        };
+        m.precompute();
+        Ok(m)
+    }
+
+    fn precompute(&mut self) {
+        self.inertia_origin = self.links.iter().map(Link::inertia_origin).collect();
+        self.rigid_inertia = self
+            .links
+            .iter()
+            .zip(&self.inertia_origin)
+            .map(|(l, io)| {
+                // [[m𝟙, −m[c]×], [m[c]×, I_O]]: (f, n) = I (a, α) for a body at rest.
+                let mc = crate::hydro::skew(&l.com) * l.mass;
+                let mut s = nalgebra::Matrix6::zeros();
+                s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * l.mass));
+                s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
+                s.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
+                s.fixed_view_mut::<3, 3>(3, 3).copy_from(io);
+                s
+            })
+            .collect();
+        self.strips = self
+            .links
+            .iter()
+            .map(|l| l.cylinder.as_ref().map(|c| c.strips(self.gauss_points)).unwrap_or_default())
+            .collect();
+        self.added_mass_inertia = self
+            .links
+            .iter()
+            .zip(&self.strips)
+            .map(|(l, s)| match &l.cylinder {
+                Some(c) => c.added_mass_inertia(s, self.water_density),
+                None => nalgebra::Matrix6::zeros(),
+            })
+            .collect();
+    }
+
+    /// Number of joints (degrees of freedom).
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// A copy with other effects switched on or off.
+    pub fn with_effects(&self, effects: Effects) -> Model {
+        let mut m = self.clone();
+        m.effects = effects;
+        m
+    }
+
+    /// A copy with another water current (base frame, m/s).
+    pub fn with_current(&self, current: Vector3<f64>) -> Model {
+        let mut m = self.clone();
+        m.current = current;
+        m
+    }
+
+    /// A copy with another time step (s).
+    pub fn with_dt(&self, dt: f64) -> crate::Result<Model> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(crate::Error::InvalidParameter {
+                name: "dt".into(),
+                value: dt.to_string(),
+                expected: "a positive time step in seconds".into(),
+            });
+        }
+        let mut m = self.clone();
+        m.dt = dt;
+        Ok(m)
+    }
+
+    /// A copy with scaled physical parameters (domain randomisation): per-link mass and
+    /// inertia factors, per-joint friction factor, drag and added-mass coefficient factors.
+    pub fn scaled(
+        &self,
+        mass_scale: &[f64],
+        friction_scale: &[f64],
+        drag_scale: f64,
+        added_mass_scale: f64,
+    ) -> crate::Result<Model> {
+        let n = self.dof();
+        crate::error::check_vec("mass_scale", mass_scale, n)?;
+        crate::error::check_vec("friction_scale", friction_scale, n)?;
+        let mut m = self.clone();
+        for (l, s) in m.links.iter_mut().zip(mass_scale) {
+            l.mass *= s;
+            l.inertia_com *= *s;
+            if let Some(c) = l.cylinder.as_mut() {
+                c.drag_coefficient *= drag_scale;
+                c.added_mass_coefficient *= added_mass_scale;
+            }
+        }
+        for (j, s) in m.joints.iter_mut().zip(friction_scale) {
+            j.friction = j.friction.scaled(*s);
+        }
+        m.precompute();
+        Ok(m)
+    }
+
+    /// Torque limits τ_max (N·m).
+    pub fn torque_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.torque_limit).collect()
+    }
+
+    /// Buoyancy-reduced gravity factor of link i: 1 − ρ_w/ρ_arm with buoyancy on, else 1
+    /// (eqs. (19)–(20), MODEL.md §5).
+    pub fn net_weight_factor(&self, i: usize) -> f64 {
+        if self.effects.buoyancy {
+            1.0 - self.water_density / self.links[i].density
+        } else {
+            1.0
+        }
+    }
+}

@@ -1,0 +1,757 @@
+//! Python bindings of the underwater-arm simulator (`underwater_arm._core`). Thin by design:
+//! argument conversion, error conversion and GIL release; the physics lives in `uwarm-core`.
+
+mod convert;
+mod errors;
+
+use convert::{read_into, vec_n, Buf};
+use errors::{invalid, to_py};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::{Arc, Mutex};
+use uwarm_core::{self as core, Data, Effects, Model};
+
+fn buf() -> Buf {
+    [0.0; core::model::MAX_DOF]
+}
+
+/// An immutable arm model (kinematics, inertia, rotor inertia, friction, hydrodynamics,
+/// limits). Shared, never copied, by the simulators and environments built on it.
+#[pyclass(frozen, module = "underwater_arm._core")]
+pub struct ArmModel {
+    pub(crate) model: Arc<Model>,
+    data: Mutex<Data>,
+}
+
+impl ArmModel {
+    pub(crate) fn wrap(model: Model) -> Self {
+        let data = Mutex::new(Data::new(&model));
+        ArmModel { model: Arc::new(model), data }
+    }
+    fn data(&self) -> std::sync::MutexGuard<'_, Data> {
+        self.data.lock().unwrap_or_else(|p| p.into_inner())
+    }
+    fn temp(t: f64) -> PyResult<f64> {
+        if t.is_finite() {
+            Ok(t)
+        } else {
+            Err(invalid("temperature", t.to_string(), "a finite temperature in °C"))
+        }
+    }
+}
+
+fn breakdown_dict<'py>(py: Python<'py>, b: &core::Breakdown) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("rigid_body", PyArray1::from_slice(py, b.rigid_body.as_slice()))?;
+    d.set_item("rotor", PyArray1::from_slice(py, b.rotor.as_slice()))?;
+    d.set_item("friction", PyArray1::from_slice(py, b.friction.as_slice()))?;
+    d.set_item("drag", PyArray1::from_slice(py, b.drag.as_slice()))?;
+    d.set_item("added_mass", PyArray1::from_slice(py, b.added_mass.as_slice()))?;
+    d.set_item("buoyancy", PyArray1::from_slice(py, b.buoyancy.as_slice()))?;
+    Ok(d)
+}
+
+#[pymethods]
+impl ArmModel {
+    /// The seed paper's arm (MODEL.md §2–§9), from the shipped `paper_arm.toml`.
+    #[staticmethod]
+    fn paper() -> PyResult<Self> {
+        core::model_from_toml_str(core::config::PAPER_ARM_TOML, "paper_arm.toml").map(ArmModel::wrap).map_err(to_py)
+    }
+
+    /// Load an arm file (TOML, format in docs/model-format.md).
+    #[staticmethod]
+    fn from_file(path: std::path::PathBuf) -> PyResult<Self> {
+        core::model_from_file(&path).map(ArmModel::wrap).map_err(to_py)
+    }
+
+    /// Parse an arm file's text.
+    #[staticmethod]
+    #[pyo3(signature = (text, name = "<string>"))]
+    fn from_toml_string(text: &str, name: &str) -> PyResult<Self> {
+        core::model_from_toml_str(text, name).map(ArmModel::wrap).map_err(to_py)
+    }
+
+    /// The text of the paper arm's data file.
+    #[staticmethod]
+    fn paper_toml() -> &'static str {
+        core::config::PAPER_ARM_TOML
+    }
+
+    /// Import a URDF (serial chain of revolute/continuous joints; fixed joints merged).
+    /// In air unless `water_density` > 0.
+    #[staticmethod]
+    #[pyo3(signature = (path, gravity = (0.0, 0.0, -9.81), *, water_density = 0.0, link_density = None,
+        cylinders_from_collision = false, drag_coefficient = 1.2, added_mass_coefficient = 1.0,
+        current = (0.0, 0.0, 0.0), dt = 0.001, velocity_limit = 20.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_urdf(
+        path: std::path::PathBuf,
+        gravity: (f64, f64, f64),
+        water_density: f64,
+        link_density: Option<f64>,
+        cylinders_from_collision: bool,
+        drag_coefficient: f64,
+        added_mass_coefficient: f64,
+        current: (f64, f64, f64),
+        dt: f64,
+        velocity_limit: f64,
+    ) -> PyResult<Self> {
+        let opts = core::urdf::UrdfOptions {
+            gravity: nalgebra::Vector3::new(gravity.0, gravity.1, gravity.2),
+            water_density,
+            link_density,
+            cylinders_from_collision,
+            drag_coefficient,
+            added_mass_coefficient,
+            current: nalgebra::Vector3::new(current.0, current.1, current.2),
+            dt,
+            velocity_limit,
+        };
+        core::urdf::model_from_urdf(&path, &opts).map(ArmModel::wrap).map_err(to_py)
+    }
+
+    /// Number of joints.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.model.dof()
+    }
+    /// Model name.
+    #[getter]
+    fn name(&self) -> String {
+        self.model.name.clone()
+    }
+    /// Time step (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.model.dt
+    }
+    /// Torque limits τ_max (N·m).
+    #[getter]
+    fn torque_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.model.torque_limits())
+    }
+    /// Position limits, (dof × 2) array (rad).
+    #[getter]
+    fn position_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let rows: Vec<Vec<f64>> = self.model.joints.iter().map(|j| j.position_limits.to_vec()).collect();
+        PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+    }
+    /// Divergence speeds (rad/s).
+    #[getter]
+    fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.model.joints.iter().map(|j| j.velocity_limit).collect())
+    }
+    /// Rotor inertias I_motor (kg·m²).
+    #[getter]
+    fn armature<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.model.joints.iter().map(|j| j.armature).collect())
+    }
+    /// Joint names.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.model.joints.iter().map(|j| j.name.clone()).collect()
+    }
+    /// Gravity in the base frame (m/s²).
+    #[getter]
+    fn gravity(&self) -> (f64, f64, f64) {
+        let g = self.model.gravity;
+        (g.x, g.y, g.z)
+    }
+    /// Water density (kg/m³).
+    #[getter]
+    fn water_density(&self) -> f64 {
+        self.model.water_density
+    }
+    /// Water current (m/s, base frame).
+    #[getter]
+    fn current(&self) -> (f64, f64, f64) {
+        let c = self.model.current;
+        (c.x, c.y, c.z)
+    }
+    /// The effects switched on: {"drag", "added_mass", "buoyancy", "friction"} → bool.
+    #[getter]
+    fn effects<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let e = self.model.effects;
+        let d = PyDict::new(py);
+        d.set_item("drag", e.drag)?;
+        d.set_item("added_mass", e.added_mass)?;
+        d.set_item("buoyancy", e.buoyancy)?;
+        d.set_item("friction", e.friction)?;
+        Ok(d)
+    }
+
+    /// A copy with effects switched on/off. `hydrodynamics` sets drag and added mass together;
+    /// the specific keywords override it.
+    #[pyo3(signature = (*, hydrodynamics = None, drag = None, added_mass = None, buoyancy = None, friction = None))]
+    fn with_effects(
+        &self,
+        hydrodynamics: Option<bool>,
+        drag: Option<bool>,
+        added_mass: Option<bool>,
+        buoyancy: Option<bool>,
+        friction: Option<bool>,
+    ) -> Self {
+        let mut e = self.model.effects;
+        if let Some(h) = hydrodynamics {
+            e.drag = h;
+            e.added_mass = h;
+        }
+        e.drag = drag.unwrap_or(e.drag);
+        e.added_mass = added_mass.unwrap_or(e.added_mass);
+        e.buoyancy = buoyancy.unwrap_or(e.buoyancy);
+        e.friction = friction.unwrap_or(e.friction);
+        ArmModel::wrap(self.model.with_effects(e))
+    }
+
+    /// The dry model of the identification (MODEL.md §10): no drag, added mass or buoyancy.
+    #[pyo3(signature = (*, friction = true))]
+    fn dry(&self, friction: bool) -> Self {
+        let e = if friction { Effects::dry() } else { Effects::dry_frictionless() };
+        ArmModel::wrap(self.model.with_effects(e))
+    }
+
+    /// A copy with another uniform water current (m/s, base frame).
+    fn with_current(&self, current: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let c = vec_n(current, "current", 3)?;
+        Ok(ArmModel::wrap(self.model.with_current(nalgebra::Vector3::new(c[0], c[1], c[2]))))
+    }
+
+    /// A copy with another time step (s).
+    fn with_dt(&self, dt: f64) -> PyResult<Self> {
+        self.model.with_dt(dt).map(ArmModel::wrap).map_err(to_py)
+    }
+
+    /// A copy with scaled parameters (domain randomisation): per-link mass/inertia factors,
+    /// per-joint friction factors, and C_D, C_A factors.
+    #[pyo3(signature = (mass_scale, friction_scale, drag_scale = 1.0, added_mass_scale = 1.0))]
+    fn scaled(&self, mass_scale: &Bound<'_, PyAny>, friction_scale: &Bound<'_, PyAny>, drag_scale: f64, added_mass_scale: f64) -> PyResult<Self> {
+        let n = self.model.dof();
+        let ms = vec_n(mass_scale, "mass_scale", n)?;
+        let fs = vec_n(friction_scale, "friction_scale", n)?;
+        self.model.scaled(&ms, &fs, drag_scale, added_mass_scale).map(ArmModel::wrap).map_err(to_py)
+    }
+
+    /// Inverse dynamics τ(q, q̇, q̈) of every effect the model has (N·m), eqs. (11)–(13),
+    /// (18)–(24), (33). Temperature K in °C for the friction law.
+    #[pyo3(signature = (q, qd, qdd, temperature = 25.0))]
+    fn inverse_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
+        temperature: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.model.dof();
+        let (mut bq, mut bv, mut ba) = (buf(), buf(), buf());
+        read_into(q, "q", n, &mut bq)?;
+        read_into(qd, "qd", n, &mut bv)?;
+        read_into(qdd, "qdd", n, &mut ba)?;
+        let t = Self::temp(temperature)?;
+        let mut d = self.data();
+        let tau = core::rnea(&self.model, &mut d, &bq[..n], &bv[..n], &ba[..n], t).map_err(to_py)?;
+        Ok(PyArray1::from_slice(py, tau.as_slice()))
+    }
+
+    /// The inverse-dynamics torque split by effect: dict of arrays "rigid_body", "rotor",
+    /// "friction", "drag", "added_mass", "buoyancy" (N·m), summing to inverse_dynamics.
+    #[pyo3(signature = (q, qd, qdd, temperature = 25.0))]
+    fn torque_breakdown<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
+        temperature: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.model.dof();
+        let (mut bq, mut bv, mut ba) = (buf(), buf(), buf());
+        read_into(q, "q", n, &mut bq)?;
+        read_into(qd, "qd", n, &mut bv)?;
+        read_into(qdd, "qdd", n, &mut ba)?;
+        let t = Self::temp(temperature)?;
+        let mut d = self.data();
+        core::rnea(&self.model, &mut d, &bq[..n], &bv[..n], &ba[..n], t).map_err(to_py)?;
+        breakdown_dict(py, &d.breakdown)
+    }
+
+    /// Mass matrix M_RB + M_A + diag(I_motor) (kg·m², dof × dof).
+    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.model.dof();
+        let mut bq = buf();
+        read_into(q, "q", n, &mut bq)?;
+        let mut d = self.data();
+        let m = core::crba(&self.model, &mut d, &bq[..n]).map_err(to_py)?;
+        let out = PyArray2::<f64>::zeros(py, [n, n], false);
+        {
+            let mut rw = numpy::PyArrayMethods::readwrite(&out);
+            let mut a = rw.as_array_mut();
+            for i in 0..n {
+                for j in 0..n {
+                    a[[i, j]] = m[(i, j)];
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Net-weight torques G(q) (weight minus buoyancy) (N·m).
+    fn generalized_gravity<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.model.dof();
+        let mut bq = buf();
+        read_into(q, "q", n, &mut bq)?;
+        let mut d = self.data();
+        let g = core::generalized_gravity(&self.model, &mut d, &bq[..n]).map_err(to_py)?;
+        Ok(PyArray1::from_slice(py, g.as_slice()))
+    }
+
+    /// Bias torques n(q, q̇) + τ_f = inverse_dynamics(q, q̇, 0) (N·m).
+    #[pyo3(signature = (q, qd, temperature = 25.0))]
+    fn nonlinear_effects<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, temperature: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.model.dof();
+        let (mut bq, mut bv) = (buf(), buf());
+        read_into(q, "q", n, &mut bq)?;
+        read_into(qd, "qd", n, &mut bv)?;
+        let t = Self::temp(temperature)?;
+        let mut d = self.data();
+        let b = core::nonlinear_effects(&self.model, &mut d, &bq[..n], &bv[..n], t).map_err(to_py)?;
+        Ok(PyArray1::from_slice(py, b.as_slice()))
+    }
+
+    /// Forward dynamics q̈ = M⁻¹(τ − n − τ_f) (rad/s²).
+    #[pyo3(signature = (q, qd, tau, temperature = 25.0))]
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        temperature: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.model.dof();
+        let (mut bq, mut bv, mut bt) = (buf(), buf(), buf());
+        read_into(q, "q", n, &mut bq)?;
+        read_into(qd, "qd", n, &mut bv)?;
+        read_into(tau, "tau", n, &mut bt)?;
+        let t = Self::temp(temperature)?;
+        let mut d = self.data();
+        let a = core::forward_dynamics(&self.model, &mut d, &bq[..n], &bv[..n], &bt[..n], t).map_err(to_py)?;
+        Ok(PyArray1::from_slice(py, a.as_slice()))
+    }
+
+    /// Mechanical energy ½ q̇ᵀM q̇ + V_net(q) (J), added and rotor inertia included.
+    fn mechanical_energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let n = self.model.dof();
+        let (mut bq, mut bv) = (buf(), buf());
+        read_into(q, "q", n, &mut bq)?;
+        read_into(qd, "qd", n, &mut bv)?;
+        let mut d = self.data();
+        core::mechanical_energy(&self.model, &mut d, &bq[..n], &bv[..n]).map_err(to_py)
+    }
+
+    /// Friction torque of every joint at speeds `qd` (rad/s) and temperature (°C), eq. (14).
+    #[pyo3(signature = (qd, temperature = 25.0))]
+    fn friction_torque<'py>(&self, py: Python<'py>, qd: &Bound<'py, PyAny>, temperature: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.model.dof();
+        let mut bv = buf();
+        read_into(qd, "qd", n, &mut bv)?;
+        let t = Self::temp(temperature)?;
+        let v: Vec<f64> = (0..n).map(|i| self.model.joints[i].friction.torque(bv[i], t)).collect();
+        Ok(PyArray1::from_vec(py, v))
+    }
+
+    /// Origins of the base and of every joint frame in the base frame, ((dof+1) × 3) (m).
+    fn frame_positions<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.model.dof();
+        let mut bq = buf();
+        read_into(q, "q", n, &mut bq)?;
+        let mut d = self.data();
+        core::crba(&self.model, &mut d, &bq[..n]).map_err(to_py)?;
+        let mut rows = vec![vec![0.0; 3]];
+        for p in &d.world_position {
+            rows.push(vec![p.x, p.y, p.z]);
+        }
+        PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("ArmModel(name={:?}, dof={}, dt={})", self.model.name, self.model.dof(), self.model.dt)
+    }
+}
+
+/// A torque disturbance: a sum of components (MODEL.md §8), each with a per-joint scale
+/// (N·m) and mask. Compose with `+`.
+#[pyclass(frozen, module = "underwater_arm._core")]
+#[derive(Clone)]
+pub struct Disturbance {
+    pub(crate) inner: core::Disturbance,
+}
+
+fn mask_arg(mask: Option<Vec<bool>>) -> Option<Vec<bool>> {
+    mask
+}
+
+#[pymethods]
+impl Disturbance {
+    /// A component by kind name: "gaussian", "held" (params: hold s), "ou" (time constant s),
+    /// "impulse" (time s, duration s), "step" (time s), "periodic" (frequency Hz, phase rad).
+    #[staticmethod]
+    #[pyo3(signature = (kind, scale, mask = None, params = vec![]))]
+    fn by_name(kind: &str, scale: &Bound<'_, PyAny>, mask: Option<Vec<bool>>, params: Vec<f64>) -> PyResult<Self> {
+        let s = convert::to_vec(scale, "scale")?;
+        let c = core::DisturbanceComponent::by_name(kind, s, mask_arg(mask), &params).map_err(to_py)?;
+        Ok(Disturbance { inner: core::Disturbance { components: vec![c] } })
+    }
+    /// White Gaussian, standard deviation `sigma` per joint (N·m), fresh every step.
+    #[staticmethod]
+    #[pyo3(signature = (sigma, mask = None))]
+    fn gaussian(sigma: &Bound<'_, PyAny>, mask: Option<Vec<bool>>) -> PyResult<Self> {
+        Self::by_name("gaussian", sigma, mask, vec![])
+    }
+    /// The paper's: white Gaussian σ = [5, 20, 15, 10, 8, 5] N·m.
+    #[staticmethod]
+    fn paper() -> Self {
+        Disturbance { inner: core::Disturbance::paper() }
+    }
+    /// No disturbance.
+    #[staticmethod]
+    fn none() -> Self {
+        Disturbance { inner: core::Disturbance::none() }
+    }
+    /// Gaussian redrawn every `hold` s.
+    #[staticmethod]
+    #[pyo3(signature = (sigma, hold, mask = None))]
+    fn held(sigma: &Bound<'_, PyAny>, hold: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
+        Self::by_name("held", sigma, mask, vec![hold])
+    }
+    /// Ornstein–Uhlenbeck (low-pass) noise, stationary std `sigma`, correlation time (s).
+    #[staticmethod]
+    #[pyo3(signature = (sigma, time_constant, mask = None))]
+    fn ou(sigma: &Bound<'_, PyAny>, time_constant: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
+        Self::by_name("ou", sigma, mask, vec![time_constant])
+    }
+    /// Rectangular pulse of `amplitude` from `time` for `duration` s.
+    #[staticmethod]
+    #[pyo3(signature = (amplitude, time, duration, mask = None))]
+    fn impulse(amplitude: &Bound<'_, PyAny>, time: f64, duration: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
+        Self::by_name("impulse", amplitude, mask, vec![time, duration])
+    }
+    /// Step of `amplitude` from `time` on.
+    #[staticmethod]
+    #[pyo3(signature = (amplitude, time, mask = None))]
+    fn step(amplitude: &Bound<'_, PyAny>, time: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
+        Self::by_name("step", amplitude, mask, vec![time])
+    }
+    /// amplitude · sin(2π f t + phase).
+    #[staticmethod]
+    #[pyo3(signature = (amplitude, frequency, phase = 0.0, mask = None))]
+    fn periodic(amplitude: &Bound<'_, PyAny>, frequency: f64, phase: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
+        Self::by_name("periodic", amplitude, mask, vec![frequency, phase])
+    }
+    /// Every scale times `k`.
+    fn scaled(&self, k: f64) -> PyResult<Self> {
+        if !(k >= 0.0 && k.is_finite()) {
+            return Err(invalid("scale", k.to_string(), "a finite factor ≥ 0"));
+        }
+        Ok(Disturbance { inner: self.inner.scaled(k) })
+    }
+    fn __add__(&self, other: &Disturbance) -> Self {
+        let mut c = self.inner.components.clone();
+        c.extend(other.inner.components.iter().cloned());
+        Disturbance { inner: core::Disturbance { components: c } }
+    }
+    /// Number of components.
+    fn __len__(&self) -> usize {
+        self.inner.components.len()
+    }
+    fn __repr__(&self) -> String {
+        format!("Disturbance({:?})", self.inner.components)
+    }
+}
+
+/// Joint temperature schedule K(t) (°C), MODEL.md §4.
+#[pyclass(frozen, module = "underwater_arm._core")]
+#[derive(Clone)]
+pub struct TemperatureSchedule {
+    pub(crate) inner: core::TemperatureSchedule,
+}
+
+#[pymethods]
+impl TemperatureSchedule {
+    /// Constant K (°C).
+    #[staticmethod]
+    fn constant(k: f64) -> PyResult<Self> {
+        let inner = core::TemperatureSchedule::Constant(k);
+        inner.validate().map_err(to_py)?;
+        Ok(TemperatureSchedule { inner })
+    }
+    /// Linear from `start` to `end` (°C) over `duration` (s), then held.
+    #[staticmethod]
+    fn linear(start: f64, end: f64, duration: f64) -> PyResult<Self> {
+        let inner = core::TemperatureSchedule::Linear { start, end, duration };
+        inner.validate().map_err(to_py)?;
+        Ok(TemperatureSchedule { inner })
+    }
+    /// K at time t (°C).
+    fn at(&self, t: f64) -> f64 {
+        self.inner.at(t)
+    }
+    fn __repr__(&self) -> String {
+        format!("TemperatureSchedule({:?})", self.inner)
+    }
+}
+
+fn schedule_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::TemperatureSchedule> {
+    match obj {
+        None => Ok(core::TemperatureSchedule::Constant(25.0)),
+        Some(o) => {
+            if let Ok(s) = o.cast::<TemperatureSchedule>() {
+                return Ok(s.get().inner);
+            }
+            if let Ok(k) = o.extract::<f64>() {
+                let s = core::TemperatureSchedule::Constant(k);
+                s.validate().map_err(to_py)?;
+                return Ok(s);
+            }
+            Err(invalid("temperature", convert::short_repr(o), "a float (°C) or a TemperatureSchedule"))
+        }
+    }
+}
+
+/// A finite Fourier-series trajectory, eq. (29): `a`, `b` are (harmonics × dof) arrays in
+/// rad/s, `q_init` in rad, `base_frequency` ω_f in rad/s.
+#[pyclass(frozen, module = "underwater_arm._core")]
+#[derive(Clone)]
+pub struct FourierTrajectory {
+    pub(crate) inner: core::FourierTrajectory,
+}
+
+#[pymethods]
+impl FourierTrajectory {
+    #[new]
+    fn new(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>, q_init: &Bound<'_, PyAny>, base_frequency: f64) -> PyResult<Self> {
+        let (av, ar, ac) = convert::matrix(a, "a")?;
+        let (bv, br, bc) = convert::matrix(b, "b")?;
+        if (ar, ac) != (br, bc) {
+            return Err(invalid("b", format!("shape ({br}, {bc})"), &format!("the shape of a, ({ar}, {ac})")));
+        }
+        let q = convert::to_vec(q_init, "q_init")?;
+        if q.len() != ac {
+            return Err(to_py(core::Error::SizeMismatch { name: "q_init".into(), expected: ac, got: q.len() }));
+        }
+        core::FourierTrajectory::new(av, bv, q, base_frequency).map(|inner| FourierTrajectory { inner }).map_err(to_py)
+    }
+    /// The tracking trajectory of the paper's §4.2/§5: Table 2 × 2.5, q_init = q_c (MODEL.md §9).
+    #[staticmethod]
+    fn paper_tracking() -> Self {
+        FourierTrajectory { inner: core::FourierTrajectory::paper_tracking() }
+    }
+    /// The excitation trajectory: Table 2, q_init = q_c + [10, −10, …]° (MODEL.md §9).
+    #[staticmethod]
+    fn paper_excitation() -> Self {
+        FourierTrajectory { inner: core::FourierTrajectory::paper_excitation() }
+    }
+    /// (q_d, q̇_d, q̈_d) at time t (s).
+    fn __call__<'py>(&self, py: Python<'py>, t: f64) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (q, v, a) = self.inner.eval(t);
+        (PyArray1::from_vec(py, q), PyArray1::from_vec(py, v), PyArray1::from_vec(py, a))
+    }
+    /// (q_d, q̇_d, q̈_d) at time t (s).
+    fn eval<'py>(&self, py: Python<'py>, t: f64) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        self.__call__(py, t)
+    }
+    /// Sine coefficients (harmonics × dof), rad/s.
+    #[getter]
+    fn a<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        to_2d(py, &self.inner.a, self.inner.harmonics, self.inner.dof)
+    }
+    /// Cosine coefficients (harmonics × dof), rad/s.
+    #[getter]
+    fn b<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        to_2d(py, &self.inner.b, self.inner.harmonics, self.inner.dof)
+    }
+    /// Offsets (rad).
+    #[getter]
+    fn q_init<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.q_init)
+    }
+    /// ω_f (rad/s).
+    #[getter]
+    fn base_frequency(&self) -> f64 {
+        self.inner.base_frequency
+    }
+    /// Number of joints.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.inner.dof
+    }
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let py = slf.py();
+        let me = slf.get();
+        let args = (me.a(py)?, me.b(py)?, me.q_init(py), me.inner.base_frequency).into_pyobject(py)?.into_any();
+        Ok((py.get_type::<FourierTrajectory>().into_any(), args))
+    }
+    fn __repr__(&self) -> String {
+        format!("FourierTrajectory(harmonics={}, dof={}, base_frequency={})", self.inner.harmonics, self.inner.dof, self.inner.base_frequency)
+    }
+}
+
+fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows: Vec<Vec<f64>> = (0..r).map(|i| v[i * c..(i + 1) * c].to_vec()).collect();
+    PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+}
+
+/// A simulator over an `ArmModel`: the semi-implicit integrator of MODEL.md §7 at the model's
+/// time step, with torque clipping, disturbance and temperature schedule.
+#[pyclass(module = "underwater_arm._core")]
+pub struct Simulator {
+    sim: core::Simulator,
+    model_obj: Py<ArmModel>,
+}
+
+#[pymethods]
+impl Simulator {
+    #[new]
+    #[pyo3(signature = (model, *, disturbance = None, temperature = None, integrator = "semi_implicit"))]
+    fn new(model: Bound<'_, ArmModel>, disturbance: Option<PyRef<'_, Disturbance>>, temperature: Option<&Bound<'_, PyAny>>, integrator: &str) -> PyResult<Self> {
+        let mut sim = core::Simulator::new(model.get().model.clone());
+        if let Some(d) = disturbance {
+            sim.set_disturbance(d.inner.clone()).map_err(to_py)?;
+        }
+        sim.set_temperature(schedule_arg(temperature)?).map_err(to_py)?;
+        sim.integrator = match integrator {
+            "semi_implicit" => core::Integrator::SemiImplicitEuler,
+            "rk4" => core::Integrator::Rk4,
+            other => return Err(invalid("integrator", format!("{other:?}"), "\"semi_implicit\" or \"rk4\"")),
+        };
+        Ok(Simulator { sim, model_obj: model.unbind() })
+    }
+
+    /// Start an episode: seed the RNG stream, set (q, q̇) (default zeros), t = 0.
+    #[pyo3(signature = (seed = 0, q = None, qd = None))]
+    fn reset(&mut self, seed: u64, q: Option<&Bound<'_, PyAny>>, qd: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let n = self.sim.model.dof();
+        let (mut bq, mut bv) = (buf(), buf());
+        if let Some(q) = q {
+            read_into(q, "q", n, &mut bq)?;
+        }
+        if let Some(v) = qd {
+            read_into(v, "qd", n, &mut bv)?;
+        }
+        self.sim.reset(seed, &bq[..n], &bv[..n]).map_err(to_py)
+    }
+
+    /// One step under torque `tau` (N·m). Returns the new state {"q", "qd", "time",
+    /// "temperature"}; the applied torque, disturbance and breakdown are attributes.
+    /// Raises DivergenceError if the state diverged.
+    fn step<'py>(&mut self, py: Python<'py>, tau: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.sim.model.dof();
+        let mut bt = buf();
+        read_into(tau, "tau", n, &mut bt)?;
+        self.sim.step(&bt[..n]).map_err(to_py)?;
+        self.state(py)
+    }
+
+    /// Run len(taus) steps under a (steps × dof) torque sequence with the GIL released;
+    /// returns (q, qd) trajectories (steps × dof).
+    fn rollout<'py>(&mut self, py: Python<'py>, taus: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+        let n = self.sim.model.dof();
+        let (tv, rows, cols) = convert::matrix(taus, "taus")?;
+        if cols != n {
+            return Err(to_py(core::Error::SizeMismatch { name: "taus columns".into(), expected: n, got: cols }));
+        }
+        let sim = &mut self.sim;
+        let res: Result<(Vec<f64>, Vec<f64>), core::Error> = py.detach(|| {
+            let (mut qs, mut vs) = (Vec::with_capacity(rows * n), Vec::with_capacity(rows * n));
+            for k in 0..rows {
+                sim.step(&tv[k * n..(k + 1) * n])?;
+                qs.extend_from_slice(sim.state.q.as_slice());
+                vs.extend_from_slice(sim.state.qd.as_slice());
+            }
+            Ok((qs, vs))
+        });
+        let (qs, vs) = res.map_err(to_py)?;
+        Ok((to_2d(py, &qs, rows, n)?, to_2d(py, &vs, rows, n)?))
+    }
+
+    /// The current state as a dict {"q", "qd", "time", "temperature"}.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("q", PyArray1::from_slice(py, self.sim.state.q.as_slice()))?;
+        d.set_item("qd", PyArray1::from_slice(py, self.sim.state.qd.as_slice()))?;
+        d.set_item("time", self.sim.state.time)?;
+        d.set_item("temperature", self.sim.state.temperature)?;
+        Ok(d)
+    }
+
+    /// q (rad).
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.sim.state.q.as_slice())
+    }
+    /// q̇ (rad/s).
+    #[getter]
+    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.sim.state.qd.as_slice())
+    }
+    /// Time since reset (s).
+    #[getter]
+    fn time(&self) -> f64 {
+        self.sim.state.time
+    }
+    /// Joint temperature now (°C).
+    #[getter]
+    fn temperature(&self) -> f64 {
+        self.sim.state.temperature
+    }
+    /// The last step's disturbance torque (N·m).
+    #[getter]
+    fn disturbance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.sim.last.disturbance)
+    }
+    /// The last step's applied (clipped) torque (N·m).
+    #[getter]
+    fn tau_applied<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.sim.last.tau_applied)
+    }
+    /// The last step's q̈ (rad/s²).
+    #[getter]
+    fn qdd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.sim.last.qdd)
+    }
+    /// Whether the last command was clipped.
+    #[getter]
+    fn saturated(&self) -> bool {
+        self.sim.last.saturated
+    }
+    /// Whether a joint is outside its position limits.
+    #[getter]
+    fn joint_limit_violated(&self) -> bool {
+        self.sim.last.joint_limit_violated
+    }
+    /// The model.
+    #[getter]
+    fn model(&self, py: Python<'_>) -> Py<ArmModel> {
+        self.model_obj.clone_ref(py)
+    }
+    /// The last step's torques by effect (dict of arrays, N·m): they sum to the applied
+    /// torque plus the disturbance.
+    fn breakdown<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let b = self.sim.last_breakdown().clone();
+        breakdown_dict(py, &b)
+    }
+}
+
+/// The compiled core of `underwater_arm`.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<ArmModel>()?;
+    m.add_class::<Simulator>()?;
+    m.add_class::<Disturbance>()?;
+    m.add_class::<TemperatureSchedule>()?;
+    m.add_class::<FourierTrajectory>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
