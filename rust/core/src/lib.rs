@@ -22,6 +22,7 @@ pub mod error;
 pub mod friction;
 pub mod hydro;
 pub mod model;
+pub mod observation;
 pub mod sim;
 pub mod trajectory;
 pub mod urdf;
