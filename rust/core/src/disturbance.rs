@@ -134,6 +134,15 @@ pub struct Disturbance {
 /// The paper's σ (N·m), MODEL.md §8.
 pub const PAPER_SIGMA: [f64; 6] = [5.0, 20.0, 15.0, 10.0, 8.0, 5.0];
 
+impl std::ops::Add for Disturbance {
+    type Output = Disturbance;
+    /// Compose two disturbances (their sum).
+    fn add(mut self, other: Disturbance) -> Disturbance {
+        self.components.extend(other.components);
+        self
+    }
+}
+
 impl Disturbance {
     /// No disturbance.
     pub fn none() -> Self {

@@ -120,7 +120,13 @@ pub fn axis_rotation(axis: &Vector3<f64>, q: f64) -> Matrix3<f64> {
     Matrix3::identity() + k * s + k * k * (1.0 - c)
 }
 
-/// Forward kinematics of positions only: fills `rotation`, `world_rotation`, `world_position`.
+/// Forward kinematics: fills `rotation`, `world_rotation`, `world_position` for q.
+pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
+    check_vec("q", q, model.dof())?;
+    kinematics(model, data, q);
+    Ok(())
+}
+
 pub(crate) fn kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     let mut wr = Matrix3::identity();
     let mut wp = Vector3::zeros();
@@ -131,6 +137,14 @@ pub(crate) fn kinematics(model: &Model, data: &mut Data, q: &[f64]) {
         data.rotation[i] = r;
         data.world_rotation[i] = wr;
         data.world_position[i] = wp;
+    }
+}
+
+/// Joint rotations ^{i−1}R_i only (the hot path needs no world poses).
+#[inline]
+pub(crate) fn joint_rotations(model: &Model, data: &mut Data, q: &[f64]) {
+    for (i, j) in model.joints.iter().enumerate() {
+        data.rotation[i] = j.placement_rotation * axis_rotation(&j.axis, q[i]);
     }
 }
 
@@ -150,9 +164,11 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a:
     let n = model.dof();
     let eff = pass.effects;
     let slot = |e: usize| if pass.separate { e } else { RIGID };
-    kinematics(model, data, q);
-    // Forward recursion, eqs. (1)–(4): velocities and true accelerations of each frame.
+    joint_rotations(model, data, q);
+    // Forward recursion, eqs. (1)–(4): velocities and true accelerations of each frame; gravity
+    // and current are carried into each link frame alongside.
     let (mut w_p, mut v_p, mut al_p, mut a_p) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+    let (mut g_local, mut vc) = (model.gravity, model.current);
     for i in 0..n {
         let j = &model.joints[i];
         let rt = data.rotation[i].transpose();
@@ -163,16 +179,11 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a:
         let vel = rt * (v_p + w_p.cross(p));
         let al = rt * al_p + w_in.cross(&wq) + j.axis * a[i];
         let acc = rt * (a_p + al_p.cross(p) + w_p.cross(&w_p.cross(p)));
-        data.omega[i] = w;
-        data.velocity[i] = vel;
-        data.alpha[i] = al;
-        data.acceleration[i] = acc;
+        g_local = rt * g_local;
+        vc = rt * vc;
         (w_p, v_p, al_p, a_p) = (w, vel, al, acc);
-    }
-    // Per-link loads that the joints must supply, eqs. (5)–(8), (18)–(24).
-    for i in 0..n {
+        // Loads the joints must supply for link i, eqs. (5)–(8), (18)–(24).
         let l = &model.links[i];
-        let (w, vel, al, acc) = (data.omega[i], data.velocity[i], data.alpha[i], data.acceleration[i]);
         let io = &model.inertia_origin[i];
         let c = &l.com;
         let mut f = [Vector3::zeros(); 4];
@@ -180,7 +191,6 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a:
         // Rigid body about the frame origin, eqs. (7)–(8) moved from the COM to the origin.
         f[RIGID] = l.mass * (acc + al.cross(c) + w.cross(&w.cross(c)));
         m[RIGID] = io * al + w.cross(&(io * w)) + l.mass * c.cross(&acc);
-        let g_local = data.world_rotation[i].transpose() * model.gravity;
         if pass.gravity {
             // Weight m g at the COM, eq. (6) without the base-acceleration trick (MODEL.md §5).
             let weight = g_local * l.mass;
@@ -194,7 +204,6 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a:
             }
         }
         if let Some(cyl) = &l.cylinder {
-            let vc = data.world_rotation[i].transpose() * model.current;
             if eff.drag {
                 // Morison drag per strip, MODEL.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
                 let k = 0.5 * model.water_density * cyl.drag_coefficient * cyl.diameter;
@@ -274,7 +283,7 @@ fn check_temperature(t: f64) -> Result<()> {
 
 /// Inverse dynamics τ = M(q)q̈ + n(q, q̇) + τ_f(q̇, K) of every effect the model has
 /// (eqs. (11)–(13), (18)–(24), (33)). q, v, a: length dof (rad, rad/s, rad/s²); temperature
-/// in °C. The result lands in `data.tau` (N·m) and, by effect, in `data.breakdown`.
+/// in °C. The result lands in `data.tau` (N·m); [`rnea_breakdown`] also splits it by effect.
 ///
 /// # Examples
 /// ```
@@ -288,8 +297,17 @@ fn check_temperature(t: f64) -> Result<()> {
 pub fn rnea<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64], a: &[f64], temperature: f64) -> Result<&'a DVector<f64>> {
     check_qva(model, q, v, a, "qdd")?;
     check_temperature(temperature)?;
-    rnea_pass(model, data, q, v, a, temperature, Pass { effects: model.effects, gravity: true, separate: true });
+    rnea_pass(model, data, q, v, a, temperature, Pass { effects: model.effects, gravity: true, separate: false });
     Ok(&data.tau)
+}
+
+/// [`rnea`] with the torque split by effect into `data.breakdown` (rigid body, rotor,
+/// friction, drag, added mass, buoyancy; they sum to `data.tau`).
+pub fn rnea_breakdown<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64], a: &[f64], temperature: f64) -> Result<&'a Breakdown> {
+    check_qva(model, q, v, a, "qdd")?;
+    check_temperature(temperature)?;
+    rnea_pass(model, data, q, v, a, temperature, Pass { effects: model.effects, gravity: true, separate: true });
+    Ok(&data.breakdown)
 }
 
 /// Bias torques n(q, q̇) + τ_f(q̇, K) = rnea(q, q̇, 0): Coriolis, centrifugal, net weight, drag,
@@ -335,7 +353,7 @@ fn inertia_to_parent(inertia: &Matrix6<f64>, r: &Matrix3<f64>, p: &Vector3<f64>)
     out
 }
 
-/// Composite-rigid-body algorithm after [`kinematics`]: writes `data.mass_matrix`.
+/// Composite-rigid-body algorithm after [`joint_rotations`]: writes `data.mass_matrix`.
 pub(crate) fn crba_after_kinematics(model: &Model, data: &mut Data) {
     let n = model.dof();
     for i in 0..n {
@@ -372,7 +390,7 @@ pub(crate) fn crba_after_kinematics(model: &Model, data: &mut Data) {
 /// composite-rigid-body algorithm, into `data.mass_matrix`.
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DMatrix<f64>> {
     check_vec("q", q, model.dof())?;
-    kinematics(model, data, q);
+    joint_rotations(model, data, q);
     crba_after_kinematics(model, data);
     Ok(&data.mass_matrix)
 }
@@ -423,6 +441,7 @@ pub fn forward_dynamics<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f
 pub fn mechanical_energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<f64> {
     crba(model, data, q)?;
     check_vec("qd", v, model.dof())?;
+    kinematics(model, data, q);
     let vv = DVector::from_column_slice(v);
     let kinetic = 0.5 * vv.dot(&(&data.mass_matrix * &vv));
     let mut potential = 0.0;

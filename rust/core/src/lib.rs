@@ -29,7 +29,7 @@ pub mod urdf;
 
 pub use config::{model_from_file, model_from_toml_str, paper_model};
 pub use disturbance::{Disturbance, DisturbanceComponent, DisturbanceKind, TemperatureSchedule};
-pub use dynamics::{crba, forward_dynamics, generalized_gravity, mechanical_energy, nonlinear_effects, rnea, Breakdown, Data};
+pub use dynamics::{crba, forward_dynamics, forward_kinematics, rnea_breakdown, generalized_gravity, mechanical_energy, nonlinear_effects, rnea, Breakdown, Data};
 pub use error::{Error, Result};
 pub use friction::{Friction, FrictionLaw};
 pub use hydro::Cylinder;

@@ -44,7 +44,7 @@ fn drag_torque_of_link_rotating_about_its_end_is_closed_form() {
         let m = single_link(1.2, 1.0, gauss);
         let mut d = Data::new(&m);
         for w in [-1.7, -0.3, 0.4, 2.5] {
-            rnea(&m, &mut d, &[0.3], &[w], &[0.0], 25.0).unwrap();
+            rnea_breakdown(&m, &mut d, &[0.3], &[w], &[0.0], 25.0).unwrap();
             let expected = 0.5 * 1000.0 * 1.2 * 0.12 * w * f64::abs(w) * 0.7f64.powi(4) / 4.0;
             let got = d.breakdown.drag[0];
             assert!((got - expected).abs() <= 1e-8 * expected.abs(), "gauss {gauss} ω {w}: {got} vs {expected}");
@@ -65,7 +65,7 @@ fn added_inertia_of_link_rotating_about_its_end_is_closed_form() {
     let expected = 1000.0 * 1.0 * 0.0113 * 0.7f64.powi(3) / 3.0;
     assert!(((mw - md) - expected).abs() <= 1e-8 * expected, "{} vs {expected}", mw - md);
     // and inverse dynamics sees it as torque per unit acceleration
-    rnea(&wet, &mut dw, &[0.1], &[0.0], &[2.0], 25.0).unwrap();
+    rnea_breakdown(&wet, &mut dw, &[0.1], &[0.0], &[2.0], 25.0).unwrap();
     assert!((dw.breakdown.added_mass[0] - 2.0 * expected).abs() <= 1e-8 * expected);
 }
 
@@ -131,7 +131,7 @@ fn forward_dynamics_inverts_inverse_dynamics_and_breakdown_sums() {
     let mut d = Data::new(&m);
     for (q, v, a) in sample_states(20) {
         let tau = rnea(&m, &mut d, &q, &v, &a, 31.0).unwrap().clone();
-        let b = &d.breakdown;
+        let b = rnea_breakdown(&m, &mut d, &q, &v, &a, 31.0).unwrap();
         let sum = &b.rigid_body + &b.rotor + &b.friction + &b.drag + &b.added_mass + &b.buoyancy;
         assert!(rel(sum.as_slice(), tau.as_slice()) <= 1e-14);
         let acc = forward_dynamics(&m, &mut d, &q, &v, tau.as_slice(), 31.0).unwrap().clone();

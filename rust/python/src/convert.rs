@@ -13,8 +13,10 @@ pub type Buf = [f64; uwarm_core::model::MAX_DOF];
 /// Read a 1-D vector of exactly `n` finite floats into `buf`.
 pub fn read_into(obj: &Bound<'_, PyAny>, name: &str, n: usize, buf: &mut Buf) -> PyResult<()> {
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
-        let ro = arr.readonly();
-        if let Ok(s) = ro.as_slice() {
+        // SAFETY: the slice is read and copied at once while we hold the GIL, so no Python
+        // code can resize or write the array meanwhile. This skips rust-numpy's dynamic
+        // borrow tracking, which costs more than the dynamics of a 6-DOF arm.
+        if let Ok(s) = unsafe { arr.as_slice() } {
             return fill(s, name, n, buf);
         }
     }

@@ -273,8 +273,8 @@ impl ArmModel {
         read_into(qdd, "qdd", n, &mut ba)?;
         let t = Self::temp(temperature)?;
         let mut d = self.data();
-        core::rnea(&self.model, &mut d, &bq[..n], &bv[..n], &ba[..n], t).map_err(to_py)?;
-        breakdown_dict(py, &d.breakdown)
+        let b = core::rnea_breakdown(&self.model, &mut d, &bq[..n], &bv[..n], &ba[..n], t).map_err(to_py)?;
+        breakdown_dict(py, b)
     }
 
     /// Mass matrix M_RB + M_A + diag(I_motor) (kg·m², dof × dof).
@@ -368,7 +368,7 @@ impl ArmModel {
         let mut bq = buf();
         read_into(q, "q", n, &mut bq)?;
         let mut d = self.data();
-        core::crba(&self.model, &mut d, &bq[..n]).map_err(to_py)?;
+        core::forward_kinematics(&self.model, &mut d, &bq[..n]).map_err(to_py)?;
         let mut rows = vec![vec![0.0; 3]];
         for p in &d.world_position {
             rows.push(vec![p.x, p.y, p.z]);

@@ -1,0 +1,54 @@
+//! The physics step allocates nothing on the heap (issue 2 §6): a counting global allocator
+//! watches `Simulator::step`, `rnea`, `crba` and `forward_dynamics` after construction.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use uwarm_core::*;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn physics_step_and_algorithms_do_not_allocate() {
+    let model = Arc::new(paper_model());
+    let mut sim = Simulator::new(model.clone());
+    sim.set_disturbance(Disturbance::paper() + Disturbance::none()).unwrap();
+    sim.set_temperature(TemperatureSchedule::paper(10.0)).unwrap();
+    let tr = FourierTrajectory::paper_tracking();
+    let (q, v, a) = tr.eval(0.0);
+    sim.reset(1, &q, &v).unwrap();
+    let mut data = Data::new(&model);
+    let tau = [10.0, 120.0, 30.0, -5.0, 1.0, 0.5];
+    let (mut qr, mut vr, mut ar) = ([0.0; 6], [0.0; 6], [0.0; 6]);
+    sim.step(&tau).unwrap(); // warm-up
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for k in 0..1000 {
+        tr.eval_into(k as f64 * 1e-3, &mut qr, &mut vr, &mut ar);
+        sim.step(&tau).unwrap();
+        rnea(&model, &mut data, &q, &v, &a, 20.0).unwrap();
+        crba(&model, &mut data, &q).unwrap();
+        forward_dynamics(&model, &mut data, &q, &v, &tau, 20.0).unwrap();
+        generalized_gravity(&model, &mut data, &q).unwrap();
+        sim.last_breakdown();
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "{} heap allocations in 1000 steps", after - before);
+}
