@@ -163,7 +163,7 @@ pub fn model_from_urdf_str(text: &str, file: &str, opts: &UrdfOptions) -> Result
                 names.push(child.name.clone());
                 acc = Pose::identity();
             }
-            ref other => return Err(err(format!("joint '{}' has type {other:?}: only revolute, continuous and fixed are supported", j.name))),
+            ref other => return Err(err(format!("joint '{}' has type {}: only revolute, continuous and fixed are supported", j.name, format!("{other:?}").to_lowercase()))),
         }
         // The child link's inertia (and cylinder) joins the current moving body.
         if let Some(body) = bodies.last_mut() {
