@@ -14,6 +14,8 @@
 //! - the [`Simulator`] with the semi-implicit integrator of MODEL.md §7.
 
 #![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate: it rejects NaN too. Index loops mirror the equations.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 pub mod config;
 pub mod disturbance;

@@ -12,6 +12,11 @@ use pyo3::types::PyDict;
 use std::sync::{Arc, Mutex};
 use uwarm_core::{self as core, Data, Effects, Model};
 
+/// (q_d, q̇_d, q̈_d) as numpy arrays.
+type Reference<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+/// (q, q̇) trajectories (steps × dof).
+type Trajectories<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 fn buf() -> Buf {
     [0.0; core::model::MAX_DOF]
 }
@@ -554,12 +559,12 @@ impl FourierTrajectory {
         FourierTrajectory { inner: core::FourierTrajectory::paper_excitation() }
     }
     /// (q_d, q̇_d, q̈_d) at time t (s).
-    fn __call__<'py>(&self, py: Python<'py>, t: f64) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    fn __call__<'py>(&self, py: Python<'py>, t: f64) -> Reference<'py> {
         let (q, v, a) = self.inner.eval(t);
         (PyArray1::from_vec(py, q), PyArray1::from_vec(py, v), PyArray1::from_vec(py, a))
     }
     /// (q_d, q̇_d, q̈_d) at time t (s).
-    fn eval<'py>(&self, py: Python<'py>, t: f64) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    fn eval<'py>(&self, py: Python<'py>, t: f64) -> Reference<'py> {
         self.__call__(py, t)
     }
     /// Sine coefficients (harmonics × dof), rad/s.
@@ -656,7 +661,7 @@ impl Simulator {
 
     /// Run len(taus) steps under a (steps × dof) torque sequence with the GIL released;
     /// returns (q, qd) trajectories (steps × dof).
-    fn rollout<'py>(&mut self, py: Python<'py>, taus: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    fn rollout<'py>(&mut self, py: Python<'py>, taus: &Bound<'py, PyAny>) -> PyResult<Trajectories<'py>> {
         let n = self.sim.model.dof();
         let (tv, rows, cols) = convert::matrix(taus, "taus")?;
         if cols != n {
