@@ -21,6 +21,8 @@ pub mod dynamics;
 pub mod error;
 pub mod friction;
 pub mod hydro;
+pub mod ident;
+pub mod control;
 pub mod model;
 pub mod observation;
 pub mod sim;
