@@ -1,6 +1,7 @@
 //! Python bindings of the underwater-arm simulator (`underwater_arm._core`). Thin by design:
 //! argument conversion, error conversion and GIL release; the physics lives in `uwarm-core`.
 
+mod control;
 mod convert;
 mod errors;
 
@@ -752,6 +753,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Disturbance>()?;
     m.add_class::<TemperatureSchedule>()?;
     m.add_class::<FourierTrajectory>()?;
+    control::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

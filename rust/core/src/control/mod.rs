@@ -31,7 +31,7 @@ pub const PAPER_NOMINAL_INERTIA: [f64; 6] = [25.0, 26.0, 6.0, 3.0, 1.6, 1.3];
 pub const PAPER_TORQUE_LIMITS: [f64; 6] = [300.0, 500.0, 300.0, 150.0, 100.0, 60.0];
 
 /// A policy on the environment's observation.
-pub trait Controller: Send {
+pub trait Controller: Send + Sync {
     /// Number of joints.
     fn dof(&self) -> usize;
     /// Start a new episode: clear integrators and adaptive weights.

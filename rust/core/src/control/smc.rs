@@ -96,6 +96,10 @@ impl SmcGains {
     pub fn paper() -> Self {
         Self::default()
     }
+    /// The gains as TOML text (the format `from_toml_str` reads).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("gains serialise")
+    }
     /// Validate sizes and signs.
     pub fn validate(&self) -> Result<()> {
         let n = self.torque_limits.len();
