@@ -8,6 +8,8 @@ torque disturbances), exposed here as :class:`ArmModel` and :class:`Simulator`.
 from __future__ import annotations
 
 from . import errors
+from . import policies
+from .evaluation import evaluate
 from ._core import (
     ArmModel,
     Disturbance,
@@ -26,5 +28,7 @@ __all__ = [
     "TemperatureSchedule",
     "UnderwaterArmError",
     "errors",
+    "evaluate",
+    "policies",
     "__version__",
 ]

@@ -106,7 +106,7 @@ pub struct Metrics {
     pub chattering: Vec<f64>,
     /// RMS torque per joint (N·m).
     pub rms_torque: Vec<f64>,
-    /// Fraction of steps where some joint's command was clipped to ±τ_max.
+    /// Fraction of steps where some joint's command reached ±τ_max (|a_i| ≥ 1).
     pub saturation_fraction: f64,
 }
 
@@ -218,7 +218,8 @@ pub fn run_episode(ctrl: &mut dyn Controller, sc: &Scenario, seed: u64) -> Resul
         for i in 0..n {
             tau[i] = action[i] * lim[i];
         }
-        let mut saturated = false;
+        // Saturated: the policy asked for the torque limit (|a_i| = 1) or more.
+        let mut saturated = action.iter().any(|a| a.abs() >= 1.0);
         for _ in 0..sc.frame_skip {
             match sim.step(&tau) {
                 Ok(r) => saturated |= r.saturated,

@@ -13,6 +13,9 @@
 //! Invalid input (wrong length, NaN or infinity in the observation) makes [`Controller::act`]
 //! return an error, write a zero action (no torque) and leave the controller's state unchanged.
 
+// `!(x > 0.0)` deliberately rejects NaN; index loops mirror the equations' subscripts.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::too_many_arguments)]
+
 mod episode;
 mod pid;
 mod smc;

@@ -14,6 +14,9 @@
 //! The result, an [`IdentifiedModel`], is saved as readable TOML and evaluated like a model:
 //! inverse dynamics τ̂ = H δ̂ and mass matrix M̂ e_i = H(q, 0, e_i) δ̂ − H(q, 0, 0) δ̂.
 
+// `!(x > 0.0)` deliberately rejects NaN; index loops mirror the equations' subscripts.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::too_many_arguments)]
+
 pub mod excitation;
 pub mod regressor;
 

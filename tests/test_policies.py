@@ -1,0 +1,185 @@
+"""Reference policies (MODEL.md §11) and evaluate(): the issue's acceptance (ordering on ≥ 10
+seeds of the paper scenario, P3's smoother torque on joints 1–3), the fast path equal to a
+predict loop bit for bit, robustness, batches, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import underwater_arm as ua
+from underwater_arm.errors import ConfigError, NonFiniteError, ShapeError
+from underwater_arm.policies import PID, RBFSMC, ModelCompensatedRBFSMC
+
+SEEDS = range(10)
+
+
+@pytest.fixture(scope="module")
+def results():
+    return {name: ua.evaluate(P.paper(), seeds=SEEDS) for name, P in (("P1", PID), ("P2", RBFSMC), ("P3", ModelCompensatedRBFSMC))}
+
+
+def test_ordering_p3_p2_p1_on_every_seed(results):
+    for k in range(len(SEEDS)):
+        r1, r2, r3 = (results[p][k] for p in ("P1", "P2", "P3"))
+        assert r1["diverged"] is None and r2["diverged"] is None and r3["diverged"] is None
+        assert r3["rms_error"] < r2["rms_error"] < r1["rms_error"]
+        assert r3["max_error"] < r2["max_error"] < r1["max_error"]
+
+
+def test_magnitudes_near_the_reference_check(results):
+    # MODEL.md §11 reference check: max error P1 0.0231, P2 0.00157, P3 0.00054 rad (the paper's
+    # Fig. 7: P1 0.022 rad). Same order of magnitude on every seed.
+    for k in range(len(SEEDS)):
+        assert 0.01 < results["P1"][k]["max_error"] < 0.04
+        assert 0.0005 < results["P2"][k]["max_error"] < 0.003
+        assert results["P3"][k]["max_error"] < 0.0008
+
+
+def test_p3_chatters_less_than_p2_on_joints_1_to_3(results):
+    for k in range(len(SEEDS)):
+        assert np.all(results["P3"][k]["chattering"][:3] < results["P2"][k]["chattering"][:3])
+
+
+def test_fast_path_equals_predict_loop_bit_for_bit():
+    for P in (PID, RBFSMC, ModelCompensatedRBFSMC):
+        pol = P.paper()
+        fast = pol.run_episodes([7], steps=1500)[0]
+        slow = ua.evaluation.paper_loop(pol, 7, steps=1500)
+        assert np.array_equal(fast["errors"], slow["errors"])
+        assert np.array_equal(fast["torques"], slow["torques"])
+        assert fast["max_error"] == slow["max_error"]
+
+
+def test_generic_callable_and_sb3_like_objects_are_accepted():
+    pid = PID.paper()
+
+    class SB3Like:
+        def __init__(self):
+            self.inner = PID.paper()
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            if episode_start is not None and episode_start[0]:
+                self.inner.reset()
+            return self.inner.predict(obs)[0], state
+
+    a = ua.evaluate(pid, seeds=[1], steps=800, record=True)[0]
+    b = ua.evaluate(SB3Like(), seeds=[1], steps=800, record=True)[0]
+    fresh = PID.paper()
+    c = ua.evaluate(lambda o: fresh(o), seeds=[1], steps=800, record=True)[0]
+    assert np.array_equal(a["errors"], b["errors"]) and np.array_equal(a["errors"], c["errors"])
+    with pytest.raises(TypeError):
+        ua.evaluate(pid, seeds=[0], stepz=10)
+    with pytest.raises(TypeError):
+        ua.evaluate(object(), seeds=[0], steps=10)
+
+
+class _TinyEnv:
+    """A minimal Gymnasium-style env over the core simulator (paper timing), for the env loop."""
+
+    def __init__(self, steps=300):
+        self.model = ua.ArmModel.paper()
+        self.traj = ua.FourierTrajectory.paper_tracking()
+        self.sim = ua.Simulator(self.model, disturbance=ua.Disturbance.paper(), temperature=ua.TemperatureSchedule.linear(15, 35, 10))
+        self.lim = np.asarray(self.model.torque_limits)
+        self.steps = steps
+
+    def _obs(self):
+        q, v = self.sim.q, self.sim.qd
+        qr, vr, ar = self.traj(self.sim.time)
+        return np.concatenate([q, v, qr - q, vr - v, qr, vr, ar])
+
+    def reset(self, seed=None):
+        q, v, _ = self.traj(0.0)
+        self.sim.reset(seed or 0, q, v)
+        self.k = 0
+        return self._obs(), {}
+
+    def step(self, a):
+        self.sim.step(np.asarray(a) * self.lim)
+        self.k += 1
+        o = self._obs()
+        return o, 0.0, False, self.k >= self.steps, {"tau": self.sim.tau_applied, "tracking_error": o[12:18]}
+
+
+def test_env_loop_matches_fast_path():
+    env_r = ua.evaluate(RBFSMC.paper(), env=_TinyEnv(300), seeds=[2, 3], record=True)
+    fast = RBFSMC.paper().run_episodes([2, 3], steps=300)
+    for e, f in zip(env_r, fast):
+        assert e["steps"] == 300
+        assert np.array_equal(e["errors"], f["errors"]) and np.array_equal(e["torques"], f["torques"])
+        np.testing.assert_allclose(e["chattering"], f["chattering"], rtol=1e-9)
+
+
+def test_predict_on_batches_keeps_one_state_per_row():
+    pol = RBFSMC.paper()
+    rng = np.random.default_rng(0)
+    obs = rng.normal(0, 0.1, (4, 42))
+    single = []
+    for r in range(4):
+        p = RBFSMC.paper()
+        p.predict(obs[r])
+        single.append(p.predict(obs[r] * 0.5)[0])
+    pol.predict(obs)
+    batch, state = pol.predict(obs * 0.5)
+    assert state is None and batch.shape == (4, 6)
+    np.testing.assert_array_equal(batch, np.array(single))
+    # episode_start resets the flagged row only.
+    fresh = RBFSMC.paper().predict(obs[1] * 0.5)[0]
+    out, _ = pol.predict(obs * 0.5, episode_start=np.array([False, True, False, False]))
+    np.testing.assert_array_equal(out[1], fresh)
+
+
+def test_bad_inputs_raise_typed_errors(tmp_path):
+    pol = PID.paper()
+    with pytest.raises(ShapeError):
+        pol.predict(np.zeros(41))
+    o = np.zeros(42)
+    o[3] = np.nan
+    with pytest.raises(NonFiniteError):
+        pol.predict(o)
+    with pytest.raises(ShapeError):
+        pol.predict(np.zeros((2, 3, 42)))
+    bad = tmp_path / "g.toml"
+    bad.write_text("k_ppp = [1.0]\n")
+    with pytest.raises(ConfigError):
+        PID.from_file(bad)
+    bad.write_text('controller = "pid"\n')
+    with pytest.raises(ConfigError):
+        RBFSMC.from_file(bad)
+    with pytest.raises(ValueError):
+        RBFSMC(gains={"phi": [0.0] * 6})
+
+
+def test_gains_files_round_trip(tmp_path):
+    p = tmp_path / "p2.toml"
+    pol = RBFSMC(gains={"eta": [10.0] * 6})
+    pol.save_gains(p)
+    back = RBFSMC.from_file(p)
+    assert back.gains == pol.gains and back.gains["eta"] == [10.0] * 6
+
+
+@pytest.mark.parametrize("P", [PID, RBFSMC, ModelCompensatedRBFSMC])
+def test_robust_on_random_trajectories_and_perturbed_models(P):
+    # Random trajectories (scenario stream) and a perturbed true arm (±20 % masses, ±30 %
+    # friction, C_D, C_A × 1.3): no divergence, finite bounded torques, bounded weights.
+    paper = ua.ArmModel.paper()
+    model = paper.scaled([1.2, 0.85, 1.15, 0.8, 1.2, 0.9], [1.3, 0.7, 1.3, 0.7, 1.3, 0.7], 1.3, 1.3)
+    pol = P.paper()
+    for seed in (101, 202):
+        traj = ua.identification.random_tracking_trajectory(seed)
+        r = pol.run_episodes([seed], model=model, trajectory=traj, steps=5000)[0]
+        assert r["diverged"] is None
+        assert np.all(np.isfinite(r["torques"])) and np.all(np.abs(r["torques"]) <= paper.torque_limits + 1e-9)
+        assert r["max_error"] < 0.2
+        assert r["max_weight"] <= 500.0
+
+
+def test_wild_observations_give_bounded_actions():
+    rng = np.random.default_rng(1)
+    for P in (PID, RBFSMC, ModelCompensatedRBFSMC):
+        pol = P.paper()
+        for _ in range(300):
+            a, _ = pol.predict(rng.normal(0, 1e3, 42))
+            assert np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)
+        assert pol.weight_norm <= 500.0
