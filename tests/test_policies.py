@@ -183,3 +183,16 @@ def test_wild_observations_give_bounded_actions():
             a, _ = pol.predict(rng.normal(0, 1e3, 42))
             assert np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)
         assert pol.weight_norm <= 500.0
+
+
+BASELINES = __import__("pathlib").Path(__file__).resolve().parent.parent / "baselines"
+
+
+def test_tuned_baselines_load_and_keep_the_ordering():
+    files = (("p1_pid.toml", PID), ("p2_rbf_smc.toml", RBFSMC), ("p3_model_compensated_rbf_smc.toml", ModelCompensatedRBFSMC))
+    res = [ua.evaluate(P.from_file(BASELINES / f), seeds=SEEDS) for f, P in files]
+    for k in range(len(SEEDS)):
+        r1, r2, r3 = (r[k] for r in res)
+        assert r3["rms_error"] < r2["rms_error"] < r1["rms_error"]
+        assert r3["max_error"] < r2["max_error"] < r1["max_error"]
+        assert np.all(r3["chattering"][:3] < r2["chattering"][:3])

@@ -36,10 +36,7 @@ import numpy as np
 from . import _core
 from .errors import ConfigError
 
-__all__ = ["PID", "RBFSMC", "ModelCompensatedRBFSMC", "Policy", "BASELINES_DIR"]
-
-#: The repository's ``baselines/`` directory (tuned gains files), if present.
-BASELINES_DIR = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "baselines"))
+__all__ = ["PID", "RBFSMC", "ModelCompensatedRBFSMC", "Policy"]
 
 
 def _toml_value(v: Any) -> str:
