@@ -131,6 +131,13 @@ def main(argv=None) -> int:
     dv = idn.generate_identification_data(model, tr)
     val1 = idn.validate(m1, dv["q"], dv["qd"], dv["qdd"], dv["tau"])
     noisy = idn.paper_identified_model(seed=1, torque_noise=[2.0, 5.0, 2.0, 0.5, 0.3, 0.1])
+    # Excitation optimisation (31) by the GA from Table 2, coefficients within ±16 °/s,
+    # |q̇| ≤ 1.2 rad/s, |q̈| ≤ 3 rad/s², excursion ≤ 60°; then identification on it.
+    ga_opts = dict(coefficient_bound=np.deg2rad(16.0), velocity_limit=1.2, acceleration_limit=3.0, seed=0)
+    ga_traj, ga_cost, ga_c0, _ = idn.optimise_excitation(model, ex1, progress=True, **ga_opts)
+    dga = idn.generate_identification_data(model, ga_traj)
+    mga = idn.identify(model, dga["q"], dga["qd"], dga["qdd"], dga["tau"])
+    val_ga = idn.validate(mga, dv["q"], dv["qd"], dv["qdd"], dv["tau"])
 
     # Fig. 6: hydrodynamic torque effect (wet − dry inverse dynamics, buoyancy included).
     q_tr, v_tr, a_tr = _sample(tr, ts)
@@ -211,8 +218,10 @@ def main(argv=None) -> int:
         "| 1 | ρ_w, g, sampling | 1000 kg/m³, 9.7988 m/s², 1 kHz | same (inputs) | same |",
         f"| 2 | number of base parameters | 56 | {len(ident.base_parameters)} | 58 |",
         f"| 2b | cond(Φ_b) of the excitation data (unscaled columns) | — | {ident.condition_number:.3g} (Table 2 × 2); {m1.condition_number:.3g} (Table 2 × 1) | ≈ 3·10³ (× 1) |",
+        f"| 2c | excitation optimisation (31), GA 24 × 15 from Table 2 (±16 °/s, q̇ ≤ 1.2 rad/s, q̈ ≤ 3 rad/s²) | cond not given | cond {ga_c0:.3g} → {ga_cost:.3g} (200-sample grid) | — |",
         f"| 3 | validation error per joint (%) | {fmt(pv)} | {fmt(ident.validation_error * 100)} | {fmt(REF_VALIDATION)} |",
         f"| 3b | same, with torque noise σ = [2, 5, 2, 0.5, 0.3, 0.1] N·m | — | {fmt(noisy.validation_error * 100)} | — |",
+        f"| 3d | same, identified on the GA-optimised excitation (row 2c) | — | {fmt(val_ga * 100)} | — |",
         f"| 3c | same, excitation Table 2 × 1 as printed | — | {fmt(val1 * 100)} | {fmt(REF_VALIDATION)} |",
         f"| 4 | max hydrodynamic torque effect per joint (N·m) | {fmt(PAPER_HYDRO)} | {fmt(hydro_max, 1)} | {fmt(REF_HYDRO, 1)} |",
         f"| 5 | P1 max tracking error (rad), {len(seeds)} seeds | 0.022 | {stat(res['P1'], 'max_error')} | {REF_MAX['P1']} |",

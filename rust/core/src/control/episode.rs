@@ -182,6 +182,15 @@ pub fn metrics(errors: &[f64], torques: &[f64], dof: usize, saturated_steps: usi
 /// Run one episode of `ctrl` (reset first) on `sc` with physics seed `seed`.
 /// Divergence ends the episode early with `diverged` set (not an error); a controller error
 /// (it cannot happen on simulator observations, which are finite) is returned as an error.
+///
+/// # Examples
+/// ```
+/// use uwarm_core::control::{run_episode, Pid, Scenario};
+/// let sc = Scenario { steps: 200, ..Scenario::paper() };
+/// let ep = run_episode(&mut Pid::paper(), &sc, 0).unwrap();
+/// assert_eq!(ep.steps, 200);
+/// assert!(ep.metrics.max_error < 0.05);
+/// ```
 pub fn run_episode(ctrl: &mut dyn Controller, sc: &Scenario, seed: u64) -> Result<Episode> {
     let n = sc.model.dof();
     if ctrl.dof() != n || sc.trajectory.dof != n {

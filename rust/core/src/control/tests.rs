@@ -100,3 +100,33 @@ fn metrics_of_known_signals() {
     assert_eq!(m.chattering[1], 0.0);
     assert!((m.saturation_fraction - 0.25).abs() < 1e-12);
 }
+
+#[test]
+fn robust_on_random_trajectories_perturbed_models_and_other_disturbances() {
+    // Random trajectories from the scenario stream, ±20 % masses, ±30 % friction, C_D/C_A
+    // × 0.7–1.3, coloured and impulsive disturbances: no divergence, torques within limits,
+    // adaptive weights within their boxes, error bounded.
+    use crate::disturbance::{Disturbance, DisturbanceComponent};
+    let base = crate::config::paper_model();
+    let p3 = p3();
+    let ctrls: Vec<Box<dyn Controller>> = vec![Box::new(Pid::paper()), Box::new(RbfSmc::paper()), Box::new(p3)];
+    for k in 0..4u64 {
+        let f = |i: usize| 1.0 + 0.2 * (((k as usize * 7 + i * 3) % 5) as f64 - 2.0) / 2.0;
+        let model = base
+            .scaled(&(0..6).map(f).collect::<Vec<_>>(), &(0..6).map(|i| 2.0 - f(i) * 1.5 + 0.5).collect::<Vec<_>>(), 0.7 + 0.2 * k as f64, 1.3 - 0.2 * k as f64)
+            .unwrap();
+        let sigma = vec![5.0, 20.0, 15.0, 10.0, 8.0, 5.0];
+        let dist = match k % 2 {
+            0 => Disturbance { components: vec![DisturbanceComponent::by_name("ou", sigma.clone(), None, &[0.05]).unwrap()] },
+            _ => Disturbance { components: vec![DisturbanceComponent::by_name("impulse", sigma.iter().map(|s| 3.0 * s).collect(), None, &[4.0, 0.05]).unwrap()] },
+        };
+        let sc = Scenario { model: std::sync::Arc::new(model), disturbance: dist, steps: 6000, ..Scenario::paper() }.with_trajectory(random_tracking_trajectory(500 + k, 1.4));
+        for c in &ctrls {
+            let ep = run_episode(&mut *c.clone_box(), &sc, k).unwrap();
+            assert!(ep.diverged.is_none(), "{} diverged: {:?}", c.name(), ep.diverged);
+            assert!(ep.torques.iter().zip(sc.model.torque_limits().iter().cycle()).all(|(t, l)| t.is_finite() && t.abs() <= *l));
+            assert!(ep.max_weight <= 500.0);
+            assert!(ep.metrics.max_error < 0.2, "{}: {}", c.name(), ep.metrics.max_error);
+        }
+    }
+}

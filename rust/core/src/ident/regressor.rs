@@ -150,6 +150,21 @@ impl RegressorWorkspace {
 
     /// The regressor H(q, q̇, q̈) (dof × 14·dof) into `self.h`, eqs. (27)–(28):
     /// τ = H δ for the dry model with (26)'s friction. Sizes are the caller's duty.
+    ///
+    /// # Examples
+    /// ```
+    /// use uwarm_core::ident::{true_parameters, Kinematics, RegressorWorkspace};
+    /// use uwarm_core::{paper_model, rnea, Data, Effects};
+    /// let model = paper_model().with_effects(Effects::dry_frictionless());
+    /// let kin = Kinematics::from_model(&model, 0.02);
+    /// let mut ws = RegressorWorkspace::new(&kin);
+    /// let (q, v, a) = ([0.1; 6], [0.2; 6], [0.3; 6]);
+    /// let h = ws.regressor(&kin, &q, &v, &a).clone();
+    /// let tau = h * nalgebra::DVector::from_vec(true_parameters(&model, None));
+    /// let mut data = Data::new(&model);
+    /// let reference = rnea(&model, &mut data, &q, &v, &a, 25.0).unwrap();
+    /// assert!((tau - reference).amax() < 1e-9);
+    /// ```
     pub fn regressor(&mut self, kin: &Kinematics, q: &[f64], v: &[f64], a: &[f64]) -> &DMatrix<f64> {
         let n = self.axis.len();
         self.forward(q, v, a, true);
