@@ -140,6 +140,10 @@ def test_bad_inputs_raise_typed_errors(tmp_path):
         pol.predict(o)
     with pytest.raises(ShapeError):
         pol.predict(np.zeros((2, 3, 42)))
+    huge = np.zeros(42)
+    huge[10] = 1e300
+    with pytest.raises(ValueError):
+        RBFSMC.paper().predict(huge)
     bad = tmp_path / "g.toml"
     bad.write_text("k_ppp = [1.0]\n")
     with pytest.raises(ConfigError):
@@ -196,3 +200,17 @@ def test_tuned_baselines_load_and_keep_the_ordering():
         assert r3["rms_error"] < r2["rms_error"] < r1["rms_error"]
         assert r3["max_error"] < r2["max_error"] < r1["max_error"]
         assert np.all(r3["chattering"][:3] < r2["chattering"][:3])
+
+
+def test_reproduce_script_writes_the_eight_figures_and_the_table(tmp_path):
+    import importlib.util
+
+    path = BASELINES.parent / "scripts" / "reproduce.py"
+    spec = importlib.util.spec_from_file_location("reproduce", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--out", str(tmp_path), "--seeds", "2"]) == 0
+    figs = sorted(p.name for p in (tmp_path / "figures").glob("fig*.png"))
+    assert [f[:4] for f in figs] == [f"fig{i}" for i in range(1, 9)]
+    text = (tmp_path / "reproduction.md").read_text()
+    assert "5.66 / 7.74 / 9.97 / 1.79 / 5.16 / 1.29" in text and "2 / 2" in text

@@ -14,8 +14,9 @@ agent:
 
 Each policy sees the 7n observation [q, q̇, e, ė, q_d, q̇_d, q̈_d] (extra preview entries are
 ignored) and returns the normalised action a = clip(τ/τ_max, −1, 1) as float64.
-Invalid observations (wrong size, NaN, inf) raise :class:`~underwater_arm.errors.ShapeError`
-or :class:`~underwater_arm.errors.NonFiniteError`; the policy's state is then unchanged.
+Invalid observations raise typed errors and leave the policy's state unchanged: wrong size
+:class:`~underwater_arm.errors.ShapeError`, NaN/inf :class:`~underwater_arm.errors.NonFiniteError`,
+an entry beyond ±1e6 :class:`~underwater_arm.errors.InvalidParameterError` (all ValueError).
 
 Policies are stateful (integrators, adaptive weights). ``predict`` on a batch (N, 7n) keeps
 one state per row (N parallel environments); ``episode_start`` resets the flagged rows; a

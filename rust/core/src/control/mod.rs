@@ -10,8 +10,10 @@
 //! - [`RbfSmc`]: P2, the RBF-network adaptive sliding-mode controller (36)–(45), corrected;
 //! - [`ModelCompensatedRbfSmc`]: P3, P2 plus identified-model compensation.
 //!
-//! Invalid input (wrong length, NaN or infinity in the observation) makes [`Controller::act`]
-//! return an error, write a zero action (no torque) and leave the controller's state unchanged.
+//! Invalid input (wrong length, NaN or infinity, or an entry beyond ±[`OBSERVATION_LIMIT`]
+//! in the observation) makes [`Controller::act`] return an error, write a zero action (no
+//! torque) and leave the controller's state unchanged, so no input can poison the integrators
+//! or adaptive weights (products like ∞·0 = NaN cannot arise below the limit).
 
 // `!(x > 0.0)` deliberately rejects NaN; index loops mirror the equations' subscripts.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::too_many_arguments)]
@@ -32,6 +34,11 @@ pub const PAPER_NOMINAL_INERTIA: [f64; 6] = [25.0, 26.0, 6.0, 3.0, 1.6, 1.3];
 
 /// Torque limits τ_max of the paper arm (N·m), MODEL.md §7 (the action scale of the env).
 pub const PAPER_TORQUE_LIMITS: [f64; 6] = [300.0, 500.0, 300.0, 150.0, 100.0, 60.0];
+
+/// Largest magnitude accepted in an observation entry (rad, rad/s, rad/s²): far beyond any
+/// physical state (the simulator diverges above 3 rad/s), small enough that no product in
+/// the control laws overflows.
+pub const OBSERVATION_LIMIT: f64 = 1e6;
 
 /// A policy on the environment's observation.
 pub trait Controller: Send + Sync {
@@ -69,6 +76,13 @@ pub(crate) fn check_io(n: usize, obs: &[f64], action: &mut [f64]) -> Result<()> 
     }
     if let Some((i, v)) = obs[..7 * n].iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(Error::NonFinite { name: "observation".into(), index: i, value: *v });
+    }
+    if let Some((i, v)) = obs[..7 * n].iter().enumerate().find(|(_, v)| v.abs() > OBSERVATION_LIMIT) {
+        return Err(Error::InvalidParameter {
+            name: format!("observation[{i}]"),
+            value: v.to_string(),
+            expected: format!("|x| ≤ {OBSERVATION_LIMIT:e} (rad, rad/s, rad/s²)"),
+        });
     }
     Ok(())
 }

@@ -50,6 +50,14 @@ fn nan_observation_gives_error_and_zero_action() {
         assert!(matches!(c.act(&obs, &mut a), Err(crate::Error::NonFinite { index: 7, .. })));
         assert_eq!(a, vec![0.0; 6]);
         assert!(matches!(c.act(&obs[..10], &mut a), Err(crate::Error::SizeMismatch { .. })));
+        // Huge but finite entries are refused too (∞ − ∞ and ∞·0 would poison the state).
+        let mut big = vec![0.1; 42];
+        big[20] = 1e300;
+        a.fill(0.5);
+        assert!(matches!(c.act(&big, &mut a), Err(crate::Error::InvalidParameter { .. })));
+        assert_eq!(a, vec![0.0; 6]);
+        assert!(c.act(&vec![0.1; 42], &mut a).is_ok());
+        assert!(a.iter().all(|x| x.is_finite()));
     }
 }
 
