@@ -214,3 +214,51 @@ def test_reproduce_script_writes_the_eight_figures_and_the_table(tmp_path):
     assert [f[:4] for f in figs] == [f"fig{i}" for i in range(1, 9)]
     text = (tmp_path / "reproduction.md").read_text()
     assert "5.66 / 7.74 / 9.97 / 1.79 / 5.16 / 1.29" in text and "2 / 2" in text
+
+
+def _registered_env_ids():
+    """The Gymnasium ids of underwater_arm.envs (branch `envs`), or () before they exist."""
+    import importlib
+
+    try:
+        envs = importlib.import_module("underwater_arm.envs")
+    except ImportError:
+        return ()
+    if hasattr(envs, "register_envs"):
+        envs.register_envs()
+    return tuple(getattr(envs, "ENV_IDS", ()))
+
+
+ENV_IDS = _registered_env_ids()
+needs_envs = pytest.mark.skipif(not ENV_IDS, reason="underwater_arm.envs not installed yet")
+
+
+@needs_envs
+def test_fast_path_equals_the_registered_paper_env_bit_for_bit():
+    # COMMON episode timing: the env's predict loop and the Rust fast path are the same episode.
+    import gymnasium as gym
+
+    for P in (PID, RBFSMC, ModelCompensatedRBFSMC):
+        env = gym.make("UnderwaterArm-v0")
+        e = ua.evaluate(P.paper(), env=env, seeds=[5], record=True, max_steps=2000)[0]
+        f = P.paper().run_episodes([5], steps=2000)[0]
+        env.close()
+        assert np.array_equal(e["errors"], f["errors"]), P
+        assert np.array_equal(e["torques"], f["torques"]), P
+
+
+@needs_envs
+@pytest.mark.parametrize("env_id", ENV_IDS or ("none",))
+def test_policies_are_robust_on_every_registered_scenario(env_id):
+    import gymnasium as gym
+
+    for P in (PID, RBFSMC, ModelCompensatedRBFSMC):
+        env = gym.make(env_id)
+        pol = P.paper()
+        lim = ua.ArmModel.paper().torque_limits
+        for r in ua.evaluate(pol, env=env, seeds=[0, 1], record=True, max_steps=3000):
+            assert r["steps"] == 3000 and r["diverged"] is None
+            assert np.all(np.isfinite(r["torques"])) and np.all(np.abs(r["torques"]) <= lim + 1e-9)
+            assert np.all(np.isfinite(r["errors"])) and r["max_error"] < 0.2
+        assert pol.weight_norm <= 500.0
+        env.close()
