@@ -223,6 +223,58 @@ pub fn condition_number(a: &DMatrix<f64>) -> f64 {
     }
 }
 
+/// The 14 identified parameters of one joint/link, eq. (28) (MODEL.md §10), with the names
+/// of [`PARAM_NAMES`] in the file: inertia about the joint frame (kg·m²), first moments
+/// (kg·m), mass (kg), rotor inertia (kg·m²), friction f_c (N·m), f_1 (N·m·s/rad),
+/// f_2 (N·m·s²/rad²). Non-base parameters are 0.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+pub struct JointParameters {
+    /// I_xx about the frame origin.
+    pub XX: f64,
+    /// I_xy.
+    pub XY: f64,
+    /// I_xz.
+    pub XZ: f64,
+    /// I_yy.
+    pub YY: f64,
+    /// I_yz.
+    pub YZ: f64,
+    /// I_zz.
+    pub ZZ: f64,
+    /// m·c_x.
+    pub mX: f64,
+    /// m·c_y.
+    pub mY: f64,
+    /// m·c_z.
+    pub mZ: f64,
+    /// m.
+    pub m: f64,
+    /// Rotor inertia I_motor.
+    pub I_motor: f64,
+    /// Coulomb friction f_c.
+    pub f_c: f64,
+    /// Linear viscous friction f_1.
+    pub f_1: f64,
+    /// Quadratic viscous friction f_2.
+    pub f_2: f64,
+}
+
+impl JointParameters {
+    /// From 14 values in [`PARAM_NAMES`] order.
+    pub fn from_slice(d: &[f64]) -> Self {
+        JointParameters {
+            XX: d[0], XY: d[1], XZ: d[2], YY: d[3], YZ: d[4], ZZ: d[5], mX: d[6], mY: d[7], mZ: d[8],
+            m: d[9], I_motor: d[10], f_c: d[11], f_1: d[12], f_2: d[13],
+        }
+    }
+    /// The 14 values in [`PARAM_NAMES`] order.
+    pub fn to_array(&self) -> [f64; PARAMS_PER_JOINT] {
+        [self.XX, self.XY, self.XZ, self.YY, self.YZ, self.ZZ, self.mX, self.mY, self.mZ, self.m, self.I_motor, self.f_c, self.f_1, self.f_2]
+    }
+}
+
 /// The identified model (paper §4.2): kinematics, the full 14·dof parameter vector δ̂ with the
 /// non-base entries at zero, and the identification's bookkeeping. Saved as TOML.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -231,8 +283,8 @@ pub struct IdentifiedModel {
     pub name: String,
     /// Joint placements, axes, gravity and the friction sign's ε.
     pub kinematics: Kinematics,
-    /// δ̂ per joint: 14 values in the order of [`PARAM_NAMES`].
-    pub parameters: Vec<Vec<f64>>,
+    /// δ̂ per joint (one `[[parameters]]` table per joint in the file).
+    pub parameters: Vec<JointParameters>,
     /// Base parameters as "joint<i>.<name>" in pivot order.
     pub base_parameters: Vec<String>,
     /// cond(Φ_b) of the identification data.
@@ -252,7 +304,7 @@ impl IdentifiedModel {
     }
     /// δ̂ as one 14·dof vector.
     pub fn delta(&self) -> Vec<f64> {
-        self.parameters.iter().flatten().copied().collect()
+        self.parameters.iter().flat_map(|p| p.to_array()).collect()
     }
     fn check(&self) -> Result<()> {
         let n = self.kinematics.dof();
@@ -264,10 +316,10 @@ impl IdentifiedModel {
         if n == 0 || self.kinematics.placement_rotation.len() != n || self.kinematics.placement_translation.len() != n {
             return Err(bad("kinematics", format!("{n} axes"), "one placement rotation, translation and axis per joint"));
         }
-        if self.parameters.len() != n || self.parameters.iter().any(|p| p.len() != PARAMS_PER_JOINT) {
-            return Err(bad("parameters", format!("{} rows", self.parameters.len()), "one row of 14 parameters per joint"));
+        if self.parameters.len() != n {
+            return Err(bad("parameters", format!("{} tables", self.parameters.len()), "one [[parameters]] table per joint"));
         }
-        if self.parameters.iter().flatten().any(|v| !v.is_finite()) {
+        if self.delta().iter().any(|v| !v.is_finite()) {
             return Err(bad("parameters", "non-finite".into(), "finite numbers"));
         }
         if !(self.kinematics.sign_epsilon >= 0.0) {
@@ -455,7 +507,7 @@ pub fn identify(kinematics_of: &Model, data: &IdentData, opts: &IdentOptions) ->
     let mut model = IdentifiedModel {
         name: format!("{} (identified)", kinematics_of.name),
         kinematics: kin,
-        parameters: delta.chunks(PARAMS_PER_JOINT).map(|c| c.to_vec()).collect(),
+        parameters: delta.chunks(PARAMS_PER_JOINT).map(JointParameters::from_slice).collect(),
         base_parameters: names,
         condition_number: cond,
         fit_error: vec![],
@@ -506,8 +558,8 @@ pub fn paper_identification(model: &Model, noise: Option<Vec<f64>>, seed: u64) -
     let val = generate_data(model, &tr, &DataOptions { seed: seed.wrapping_add(1), ..Default::default() })?;
     m.validation_error = validate(&m, &val)?;
     m.description = format!(
-        "paper identification: excitation trajectory (Table 2, κ = 2), 10 s at 1 kHz, dry, 25 °C, torque noise {:?} (seed {seed}); validated on the tracking trajectory (κ = 2.5), dry, 25 °C",
-        noise
+        "paper identification: excitation trajectory (Table 2, κ = 2), 10 s at 1 kHz, dry, 25 °C, torque noise σ = {} N·m (seed {seed}); validated on the tracking trajectory (κ = 2.5), dry, 25 °C",
+        noise.map(|v| format!("{v:?}")).unwrap_or_else(|| "none".into())
     );
     Ok(m)
 }

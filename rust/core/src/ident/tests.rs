@@ -55,7 +55,7 @@ fn identified_mass_matrix_matches_crba_for_true_parameters() {
     let im = IdentifiedModel {
         name: "true".into(),
         kinematics: kin,
-        parameters: true_parameters(&model, None).chunks(14).map(|c| c.to_vec()).collect(),
+        parameters: true_parameters(&model, None).chunks(14).map(JointParameters::from_slice).collect(),
         base_parameters: vec![],
         condition_number: 0.0,
         fit_error: vec![],
