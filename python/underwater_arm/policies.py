@@ -137,7 +137,8 @@ class Policy:
         current state is not touched). Scenario keywords (default: the paper scenario,
         "UnderwaterArm-v0"): ``model`` (ArmModel), ``trajectory`` (FourierTrajectory),
         ``disturbance``, ``temperature`` (TemperatureSchedule), ``steps``, ``frame_skip``.
-        Returns per-episode dicts (see :func:`underwater_arm.evaluate`)."""
+        The gains' ``dt`` must equal the control period dt × frame_skip (else
+        InvalidParameterError). Returns per-episode dicts (see :func:`underwater_arm.evaluate`)."""
         return self._core.run_episodes([int(s) for s in seeds], record=record, **scenario)
 
     def __repr__(self) -> str:

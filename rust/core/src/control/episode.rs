@@ -199,6 +199,14 @@ pub fn run_episode(ctrl: &mut dyn Controller, sc: &Scenario, seed: u64) -> Resul
     if sc.frame_skip == 0 {
         return Err(Error::InvalidParameter { name: "frame_skip".into(), value: "0".into(), expected: "≥ 1".into() });
     }
+    let period = sc.model.dt * sc.frame_skip as f64;
+    if (ctrl.dt() - period).abs() > 1e-12 * period {
+        return Err(Error::InvalidParameter {
+            name: "controller dt".into(),
+            value: format!("{} s", ctrl.dt()),
+            expected: format!("the control period dt × frame_skip = {period} s (set the gains' dt)"),
+        });
+    }
     let mut sim = Simulator::new(sc.model.clone());
     sim.set_disturbance(sc.disturbance.clone())?;
     sim.set_temperature(sc.temperature)?;

@@ -49,6 +49,8 @@ pub trait Controller: Send + Sync {
     /// One control step: read `obs` (at least 7n entries), write the normalised action
     /// (n entries in [−1, 1]). On invalid input: error, zero action, state unchanged.
     fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<()>;
+    /// Control period the gains assume (s): must equal the env's dt × frame_skip.
+    fn dt(&self) -> f64;
     /// Short name ("pid", "rbf_smc", "model_compensated_rbf_smc").
     fn name(&self) -> &'static str;
     /// A boxed copy (same gains and current state).

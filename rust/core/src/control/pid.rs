@@ -157,6 +157,9 @@ impl Controller for Pid {
         self.started = true;
         Ok(())
     }
+    fn dt(&self) -> f64 {
+        self.gains.dt
+    }
     fn name(&self) -> &'static str {
         "pid"
     }

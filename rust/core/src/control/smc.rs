@@ -265,6 +265,9 @@ impl Controller for RbfSmc {
         self.core.adapt(&self.gains);
         Ok(())
     }
+    fn dt(&self) -> f64 {
+        self.gains.dt
+    }
     fn name(&self) -> &'static str {
         "rbf_smc"
     }
@@ -333,6 +336,9 @@ impl Controller for ModelCompensatedRbfSmc {
         }
         self.core.adapt(&self.gains);
         Ok(())
+    }
+    fn dt(&self) -> f64 {
+        self.gains.dt
     }
     fn name(&self) -> &'static str {
         "model_compensated_rbf_smc"

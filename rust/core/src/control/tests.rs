@@ -31,6 +31,16 @@ fn paper_scenario_orders_p3_p2_p1_on_every_seed() {
 }
 
 #[test]
+fn control_period_must_match_frame_skip() {
+    let sc = Scenario { steps: 100, frame_skip: 2, ..Scenario::paper() };
+    assert!(matches!(run_episode(&mut Pid::paper(), &sc, 0), Err(crate::Error::InvalidParameter { .. })));
+    let mut g = PidGains::paper();
+    g.dt = 2e-3;
+    let ep = run_episode(&mut Pid::new(g).unwrap(), &sc, 0).unwrap();
+    assert_eq!(ep.steps, 100);
+}
+
+#[test]
 fn batch_equals_single_runs() {
     let sc = Scenario { steps: 500, ..Scenario::paper() };
     let b = run_batch(&RbfSmc::paper(), &sc, &[4, 5]).unwrap();

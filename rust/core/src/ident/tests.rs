@@ -136,5 +136,8 @@ fn excitation_optimisation_does_not_worsen_the_cost() {
     assert_eq!(calls, 3);
     assert!(r.cost <= r.initial_cost);
     assert!(r.history.windows(2).all(|w| w[1] <= w[0]));
+    // Seeded: the same seed gives the same trajectory.
+    let again = excitation::optimise_excitation(&kin, &start, &opts, |_, _| true).unwrap();
+    assert_eq!(again.trajectory, r.trajectory);
 }
 
