@@ -266,8 +266,9 @@ DIFFERENCES = """## Where we differ from the paper, by how much, and why
 
 - **Base parameters: 58 instead of 56** (+2). The count depends on the kinematics, which the
   paper does not give; ours (MODEL.md §2) yields 36 inertial + 4 rotor + 18 friction base
-  parameters (rotor inertias of joints 1–2 merge with link inertias about parallel axes).
-  Table 3's values cannot be compared one by one for the same reason.
+  parameters (the I_motor columns of joints 1 and 2 are linear combinations of link-inertia
+  columns, for joint 1 simply ZZ₁'s; all 18 friction columns are independent). Table 3's
+  values cannot be compared one by one for the same reason.
 - **Excitation amplitude: Table 2 × 2, not × 1.** With Table 2 as printed (peak 0.5 rad/s)
   the high-speed part of the friction law, |q̇|^δ(K) with δ ≈ 6–9, is never excited, and the
   tracking trajectory (1.36 rad/s) extrapolates it: joints 4 and 5 then miss the paper's
@@ -286,8 +287,12 @@ DIFFERENCES = """## Where we differ from the paper, by how much, and why
 - **P1's max error** matches the paper's 0.022 rad within a few per cent (row 5). P2 and P3 are
   one and two orders of magnitude better; the paper gives no numbers for them, only the
   ordering, which holds on every seed. Our P3 is about 2× better than MODEL.md's reference
-  check (0.0002–0.0003 vs 0.00054 rad) because our identified model is more accurate than
-  that check's (validation errors row 3 vs its column).
+  check (0.0002–0.0003 vs 0.00054 rad), most likely because our identified model is more
+  accurate than that check's (validation errors, row 3 against its column); P1 and P2 agree
+  with the check within 3 %.
+- **Tuned gains** (`baselines/`, tuned on random training trajectories only) halve P1's
+  error (0.012 rad) and improve P2 and P3 by 1.3–1.8×; the paper's 0.022 rad is reproduced
+  with MODEL.md's documented defaults, and the ordering P3 < P2 < P1 holds with both.
 - **Controller equations** follow MODEL.md §11's corrections of (36)–(45) (minus sign in the
   RBF, pre-multiplied fun2, adaptive-law signs from the Lyapunov derivation, projection of ĝ,
   boundary layer φ = 0.1 rad/s instead of sgn); as printed they are unstable or undefined."""
