@@ -51,6 +51,15 @@ def test_fast_path_equals_predict_loop_bit_for_bit():
         assert fast["max_error"] == slow["max_error"]
 
 
+def test_parallel_batch_equals_single_episodes():
+    pol = ModelCompensatedRBFSMC.paper()
+    batch = pol.run_episodes([3, 4, 5], steps=1000)
+    single = pol.run_episodes([4], steps=1000)[0]
+    assert np.array_equal(batch[1]["errors"], single["errors"]) and np.array_equal(batch[1]["torques"], single["torques"])
+    assert not np.array_equal(batch[0]["errors"], batch[1]["errors"])
+    assert ua.evaluate(pol, seeds=[4], max_steps=1000)[0]["max_error"] == single["max_error"]
+
+
 def test_generic_callable_and_sb3_like_objects_are_accepted():
     pid = PID.paper()
 

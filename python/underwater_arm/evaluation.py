@@ -169,7 +169,8 @@ def evaluate(policy: Any, env: Any = None, seeds: Iterable[int] = (0,), *, recor
     ``policy``: an underwater_arm policy, any object with SB3's ``predict``, or a callable
     obs → action. ``env``: None (paper scenario, or the one given by the scenario keywords)
     or a Gymnasium env. ``record``: also return the per-step "errors", "torques", "actions".
-    ``max_steps``: cap the steps of an ``env`` episode. ``progress``: tqdm bar over seeds.
+    ``max_steps``: cap the steps of an ``env`` episode (with ``env=None``: the episode length,
+    unless ``steps`` is given). ``progress``: tqdm bar over seeds.
     Unknown keywords raise TypeError.
     """
     allowed = {"model", "trajectory", "disturbance", "temperature", "steps", "frame_skip"}
@@ -179,6 +180,8 @@ def evaluate(policy: Any, env: Any = None, seeds: Iterable[int] = (0,), *, recor
     if env is not None and scenario:
         raise TypeError("scenario keywords apply only when env is None (configure the env instead)")
     seeds = [int(s) for s in seeds]
+    if env is None and max_steps is not None:
+        scenario.setdefault("steps", int(max_steps))
     if env is None and isinstance(policy, Policy):
         return policy.run_episodes(seeds, record=record, **scenario)
     it = seeds
