@@ -271,3 +271,21 @@ def test_policies_are_robust_on_every_registered_scenario(env_id):
             assert np.all(np.isfinite(r["errors"])) and r["max_error"] < 0.2
         assert pol.weight_norm <= 500.0
         env.close()
+
+
+@needs_envs
+def test_policies_are_robust_under_domain_randomisation():
+    # The env's domain randomisation (masses, friction, C_D, C_A, current) on random trajectories.
+    import gymnasium as gym
+
+    dr = {"mass": (0.8, 1.2), "friction": (0.7, 1.3), "drag": (0.7, 1.3), "added_mass": (0.7, 1.3), "current": 0.2}
+    lim = ua.ArmModel.paper().torque_limits
+    for P in (PID, RBFSMC, ModelCompensatedRBFSMC):
+        env = gym.make("UnderwaterArmRandom-v0", domain_randomization=dr)
+        pol = P.paper()
+        for r in ua.evaluate(pol, env=env, seeds=[3, 4], record=True, max_steps=3000):
+            assert r["steps"] == 3000 and r["diverged"] is None
+            assert np.all(np.isfinite(r["torques"])) and np.all(np.abs(r["torques"]) <= lim + 1e-9)
+            assert r["max_error"] < 0.2
+        assert pol.weight_norm <= 500.0
+        env.close()
