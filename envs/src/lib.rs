@@ -1,1 +1,34 @@
-pub fn x(){}
+//! # uwarm-envs
+//!
+//! The episode logic of the `UnderwaterArm` Gymnasium environments, in Rust, with no Python:
+//! the scenario configuration ([`ScenarioConfig`], one place for every default), the
+//! reference trajectory (fixed, eq. (29), or a seeded random Fourier distribution,
+//! [`RandomFourier`]), the observation of `uwarm_core::observation` (+ optional preview), the
+//! dense reward, termination (divergence, joint-limit violation, MODEL.md §7), observation
+//! noise, domain randomisation ([`DomainRandomization`]) and a batched env ([`BatchEnv`])
+//! that steps N envs in one call on a rayon pool with Gymnasium's NEXT_STEP autoreset,
+//! bit-identical to N single envs for any thread count.
+//!
+//! # Examples
+//! ```
+//! use std::sync::Arc;
+//! use uwarm_envs::{Env, ScenarioConfig};
+//! let mut env = Env::new(Arc::new(uwarm_core::paper_model()), ScenarioConfig::paper()).unwrap();
+//! let mut obs = vec![0.0; env.obs_dim()];
+//! env.reset(Some(0), None, &mut obs).unwrap();
+//! let r = env.step(&[0.0; 6], &mut obs).unwrap();
+//! assert!(r.reward <= 0.0 && !r.terminated);
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod batch;
+pub mod config;
+pub mod env;
+
+pub use batch::{BatchEnv, BatchOut};
+pub use config::{DomainRandomization, PreviewConfig, RandomFourier, RewardConfig, ScenarioConfig, TrajectorySource};
+pub use env::{Env, Status, StepInfo, StepResult, SCENARIO_STREAM_XOR, SEED_CHAIN_XOR};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,272 @@
+//! N environments stepped in one call on a rayon thread pool, with Gymnasium's NEXT_STEP
+//! autoreset: the step after an env terminated or truncated resets it (seed: the next of its
+//! own seed chain) and reports the reset observation, reward 0, not done, and no info.
+//!
+//! Every env has its own RNG streams and state and is stepped by exactly the code of
+//! [`Env::step`], so the results are bit-identical to N single envs seeded the same way,
+//! whatever the number of threads or the split of the work.
+
+use crate::env::{Env, StepResult};
+use std::sync::Arc;
+use uwarm_core::error::{check_finite, check_len};
+use uwarm_core::{Error, FourierTrajectory, Model, Result};
+
+use crate::config::ScenarioConfig;
+
+/// Output buffers of one batched step, row-major (env-major): `obs` N × obs_dim, the
+/// per-joint info arrays N × dof, the rest N.
+#[derive(Debug)]
+pub struct BatchOut<'a> {
+    /// Observations.
+    pub obs: &'a mut [f64],
+    /// Rewards.
+    pub reward: &'a mut [f64],
+    /// Terminated flags.
+    pub terminated: &'a mut [bool],
+    /// Truncated flags.
+    pub truncated: &'a mut [bool],
+    /// Whether env i has info this step (false on the autoreset step).
+    pub has_info: &'a mut [bool],
+    /// e (rad).
+    pub tracking_error: &'a mut [f64],
+    /// Applied torque (N·m).
+    pub tau: &'a mut [f64],
+    /// Disturbance torque (N·m).
+    pub disturbance_torque: &'a mut [f64],
+    /// Friction torque (N·m).
+    pub friction_torque: &'a mut [f64],
+    /// Hydrodynamic torque (N·m).
+    pub hydrodynamic_torque: &'a mut [f64],
+    /// Tracking reward term.
+    pub reward_tracking: &'a mut [f64],
+    /// Effort reward term.
+    pub reward_effort: &'a mut [f64],
+}
+
+impl<'a> BatchOut<'a> {
+    fn split_at(self, k: usize, obs_dim: usize, dof: usize) -> (BatchOut<'a>, BatchOut<'a>) {
+        let (o1, o2) = self.obs.split_at_mut(k * obs_dim);
+        let (r1, r2) = self.reward.split_at_mut(k);
+        let (te1, te2) = self.terminated.split_at_mut(k);
+        let (tr1, tr2) = self.truncated.split_at_mut(k);
+        let (h1, h2) = self.has_info.split_at_mut(k);
+        let (e1, e2) = self.tracking_error.split_at_mut(k * dof);
+        let (t1, t2) = self.tau.split_at_mut(k * dof);
+        let (d1, d2) = self.disturbance_torque.split_at_mut(k * dof);
+        let (f1, f2) = self.friction_torque.split_at_mut(k * dof);
+        let (y1, y2) = self.hydrodynamic_torque.split_at_mut(k * dof);
+        let (rt1, rt2) = self.reward_tracking.split_at_mut(k);
+        let (re1, re2) = self.reward_effort.split_at_mut(k);
+        (
+            BatchOut {
+                obs: o1,
+                reward: r1,
+                terminated: te1,
+                truncated: tr1,
+                has_info: h1,
+                tracking_error: e1,
+                tau: t1,
+                disturbance_torque: d1,
+                friction_torque: f1,
+                hydrodynamic_torque: y1,
+                reward_tracking: rt1,
+                reward_effort: re1,
+            },
+            BatchOut {
+                obs: o2,
+                reward: r2,
+                terminated: te2,
+                truncated: tr2,
+                has_info: h2,
+                tracking_error: e2,
+                tau: t2,
+                disturbance_torque: d2,
+                friction_torque: f2,
+                hydrodynamic_torque: y2,
+                reward_tracking: rt2,
+                reward_effort: re2,
+            },
+        )
+    }
+
+    fn check(&self, n: usize, obs_dim: usize, dof: usize) -> Result<()> {
+        check_len("obs", self.obs, n * obs_dim)?;
+        for (name, v) in [("reward", &*self.reward), ("reward_tracking", &*self.reward_tracking), ("reward_effort", &*self.reward_effort)] {
+            check_len(name, v, n)?;
+        }
+        for (name, v) in [
+            ("tracking_error", &*self.tracking_error),
+            ("tau", &*self.tau),
+            ("disturbance_torque", &*self.disturbance_torque),
+            ("friction_torque", &*self.friction_torque),
+            ("hydrodynamic_torque", &*self.hydrodynamic_torque),
+        ] {
+            check_len(name, v, n * dof)?;
+        }
+        for (name, v) in [("terminated", &*self.terminated), ("truncated", &*self.truncated), ("has_info", &*self.has_info)] {
+            if v.len() != n {
+                return Err(Error::SizeMismatch { name: name.into(), expected: n, got: v.len() });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Envs per leaf of the work split (small enough to balance, large enough to amortise).
+const LEAF: usize = 4;
+
+/// A batch of envs with a thread pool.
+#[derive(Debug)]
+pub struct BatchEnv {
+    envs: Vec<Env>,
+    needs_reset: Vec<bool>,
+    pool: Arc<rayon::ThreadPool>,
+    threads: usize,
+    was_reset: bool,
+}
+
+impl BatchEnv {
+    /// `num_envs` envs over `model` with `config`, stepped on `threads` threads (None: one per
+    /// core).
+    pub fn new(model: Arc<Model>, config: ScenarioConfig, num_envs: usize, threads: Option<usize>) -> Result<BatchEnv> {
+        if num_envs == 0 || num_envs > 1 << 20 {
+            return Err(Error::InvalidParameter {
+                name: "num_envs".into(),
+                value: num_envs.to_string(),
+                expected: "1 to 2²⁰ environments".into(),
+            });
+        }
+        if threads == Some(0) || threads.is_some_and(|t| t > 1024) {
+            return Err(Error::InvalidParameter {
+                name: "num_threads".into(),
+                value: format!("{threads:?}"),
+                expected: "1 to 1024 threads, or None for one per core".into(),
+            });
+        }
+        let first = Env::new(model, config)?;
+        let envs = vec![first; num_envs];
+        let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("uwarm-env-{i}"))
+            .build()
+            .map_err(|e| Error::InvalidParameter { name: "num_threads".into(), value: threads.to_string(), expected: e.to_string() })?;
+        Ok(BatchEnv { needs_reset: vec![false; num_envs], envs, pool: Arc::new(pool), threads, was_reset: false })
+    }
+
+    /// Number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+    /// Threads of the pool.
+    pub fn num_threads(&self) -> usize {
+        self.threads
+    }
+    /// Joints per env.
+    pub fn dof(&self) -> usize {
+        self.envs[0].dof()
+    }
+    /// Observation length per env.
+    pub fn obs_dim(&self) -> usize {
+        self.envs[0].obs_dim()
+    }
+    /// The envs (read-only).
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+    /// Envs that will be reset by the next step (NEXT_STEP autoreset).
+    pub fn needs_reset(&self) -> &[bool] {
+        &self.needs_reset
+    }
+
+    /// Reset every env: env i gets `seeds[i]` (None: the next seed of its chain) and
+    /// `trajectory` for this episode. Writes N × obs_dim observations.
+    pub fn reset(&mut self, seeds: &[Option<u64>], trajectory: Option<&FourierTrajectory>, obs: &mut [f64]) -> Result<()> {
+        let (n, d) = (self.num_envs(), self.obs_dim());
+        if seeds.len() != n {
+            return Err(Error::SizeMismatch { name: "seeds".into(), expected: n, got: seeds.len() });
+        }
+        check_len("obs", obs, n * d)?;
+        if let Some(t) = trajectory {
+            if t.dof != self.dof() {
+                return Err(Error::SizeMismatch { name: "trajectory dof".into(), expected: self.dof(), got: t.dof });
+            }
+        }
+        let envs = &mut self.envs;
+        let r: Result<()> = self.pool.install(|| {
+            use rayon::prelude::*;
+            envs.par_iter_mut()
+                .zip(obs.par_chunks_mut(d))
+                .zip(seeds.par_iter())
+                .with_min_len(LEAF)
+                .map(|((e, o), s)| e.reset(*s, trajectory, o))
+                .collect::<Vec<_>>()
+                .into_iter()
+                .collect()
+        });
+        r?;
+        self.needs_reset.fill(false);
+        self.was_reset = true;
+        Ok(())
+    }
+
+    /// Step every env with its row of `actions` (N × dof, normalised torques), autoresetting
+    /// those that ended on the previous step. Inputs are checked before any env moves.
+    pub fn step(&mut self, actions: &[f64], out: BatchOut<'_>) -> Result<()> {
+        let (n, d, dof) = (self.num_envs(), self.obs_dim(), self.dof());
+        if !self.was_reset {
+            return Err(Error::State("step() called before reset()".into()));
+        }
+        check_len("actions", actions, n * dof)?;
+        check_finite("actions", actions)?;
+        out.check(n, d, dof)?;
+        let envs = &mut self.envs;
+        let flags = &mut self.needs_reset;
+        self.pool.install(|| step_range(envs, flags, actions, out, d, dof))
+    }
+}
+
+fn step_range(envs: &mut [Env], flags: &mut [bool], actions: &[f64], out: BatchOut<'_>, d: usize, dof: usize) -> Result<()> {
+    if envs.len() > LEAF {
+        let mid = envs.len() / 2;
+        let (e1, e2) = envs.split_at_mut(mid);
+        let (f1, f2) = flags.split_at_mut(mid);
+        let (a1, a2) = actions.split_at(mid * dof);
+        let (o1, o2) = out.split_at(mid, d, dof);
+        let (r1, r2) = rayon::join(|| step_range(e1, f1, a1, o1, d, dof), || step_range(e2, f2, a2, o2, d, dof));
+        return r1.and(r2);
+    }
+    for (k, env) in envs.iter_mut().enumerate() {
+        let obs = &mut out.obs[k * d..(k + 1) * d];
+        let rows = k * dof..(k + 1) * dof;
+        if flags[k] {
+            env.reset(None, None, obs)?;
+            flags[k] = false;
+            out.reward[k] = 0.0;
+            out.terminated[k] = false;
+            out.truncated[k] = false;
+            out.has_info[k] = false;
+            for v in [&mut *out.tracking_error, &mut *out.tau, &mut *out.disturbance_torque, &mut *out.friction_torque, &mut *out.hydrodynamic_torque] {
+                v[rows.clone()].fill(0.0);
+            }
+            out.reward_tracking[k] = 0.0;
+            out.reward_effort[k] = 0.0;
+            continue;
+        }
+        let StepResult { reward, terminated, truncated } = env.step(&actions[rows.clone()], obs)?;
+        flags[k] = terminated || truncated;
+        out.reward[k] = reward;
+        out.terminated[k] = terminated;
+        out.truncated[k] = truncated;
+        out.has_info[k] = true;
+        let i = &env.info;
+        out.tracking_error[rows.clone()].copy_from_slice(&i.tracking_error);
+        out.tau[rows.clone()].copy_from_slice(&i.tau);
+        out.disturbance_torque[rows.clone()].copy_from_slice(&i.disturbance_torque);
+        out.friction_torque[rows.clone()].copy_from_slice(&i.friction_torque);
+        out.hydrodynamic_torque[rows].copy_from_slice(&i.hydrodynamic_torque);
+        out.reward_tracking[k] = i.reward_tracking;
+        out.reward_effort[k] = i.reward_effort;
+    }
+    Ok(())
+}

@@ -1,0 +1,449 @@
+//! One environment: the episode logic around a [`Simulator`] (reference, observation, reward,
+//! termination, noise, domain randomisation), with the timing contract of the project:
+//!
+//! - `reset(seed)`: scenario draws (domain randomisation, then the random trajectory) from the
+//!   scenario stream ChaCha8(seed ^ 0x9E37_79B9_7F4A_7C15); physics via
+//!   `Simulator::reset(seed, q_d(0), q̇_d(0))` (the episode starts on the trajectory); obs₀
+//!   from the state and the reference at t = 0. A reset without a seed takes the next seed of
+//!   a chain seeded by the last explicit seed, so episode k of a seeded env is reproducible.
+//! - `step(a)`: τ = a ⊙ τ_max held for `frame_skip` simulator steps (the simulator clips to
+//!   ±τ_max), then the observation from the new state and the reference at the new time.
+
+use crate::config::{next_seed, uniform, uniform_in, ScenarioConfig, TrajectorySource};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use std::sync::Arc;
+use uwarm_core::error::{check_len, check_vec};
+use uwarm_core::observation::{base_len, write_observation};
+use uwarm_core::{Error, FourierTrajectory, Model, Result, Simulator};
+
+/// XOR applied to an episode seed to seed its scenario stream (COMMON contract).
+pub const SCENARIO_STREAM_XOR: u64 = 0x9E37_79B9_7F4A_7C15;
+/// XOR applied to an explicit seed to seed the chain of later episodes' seeds.
+pub const SEED_CHAIN_XOR: u64 = 0xD1B5_4A32_D192_ED03;
+
+/// Where the env is in its episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// Never reset.
+    NotReset,
+    /// Running: `step` allowed.
+    Running,
+    /// Terminated or truncated: `reset` needed.
+    Done,
+}
+
+/// What the last step reported besides observation and reward (the Python `info`). With
+/// `frame_skip` > 1 the torques are means over the frame's simulator steps.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepInfo {
+    /// e = q_d − q after the step (rad), true (noise-free).
+    pub tracking_error: Vec<f64>,
+    /// Applied torque after clipping to ±τ_max (N·m), MODEL.md §7.
+    pub tau: Vec<f64>,
+    /// Disturbance torque d (N·m), MODEL.md §8.
+    pub disturbance_torque: Vec<f64>,
+    /// Joint friction torque, eqs. (14)–(17) (N·m).
+    pub friction_torque: Vec<f64>,
+    /// Drag + added mass + buoyancy torque, eqs. (18)–(24) (N·m).
+    pub hydrodynamic_torque: Vec<f64>,
+    /// −Σ w_i e_i² (plus the termination cost on a termination).
+    pub reward_tracking: f64,
+    /// −c Σ clip(a_i, −1, 1)².
+    pub reward_effort: f64,
+    /// The step diverged (NaN, inf, |q̇| above the limit, singular mass matrix).
+    pub diverged: bool,
+    /// A joint left its position limits.
+    pub joint_limit_violated: bool,
+}
+
+impl StepInfo {
+    fn new(n: usize) -> Self {
+        let z = || vec![0.0; n];
+        StepInfo {
+            tracking_error: z(),
+            tau: z(),
+            disturbance_torque: z(),
+            friction_torque: z(),
+            hydrodynamic_torque: z(),
+            ..Default::default()
+        }
+    }
+    fn clear(&mut self) {
+        for v in [&mut self.tau, &mut self.disturbance_torque, &mut self.friction_torque, &mut self.hydrodynamic_torque] {
+            v.fill(0.0);
+        }
+        self.reward_tracking = 0.0;
+        self.reward_effort = 0.0;
+        self.diverged = false;
+        self.joint_limit_violated = false;
+    }
+}
+
+/// The outcome of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepResult {
+    /// reward_tracking + reward_effort.
+    pub reward: f64,
+    /// Divergence or joint-limit violation.
+    pub terminated: bool,
+    /// End of the episode's steps.
+    pub truncated: bool,
+}
+
+/// One environment.
+#[derive(Debug, Clone)]
+pub struct Env {
+    nominal: Arc<Model>,
+    config: Arc<ScenarioConfig>,
+    sim: Simulator,
+    trajectory: FourierTrajectory,
+    scenario_rng: ChaCha8Rng,
+    seed_chain: ChaCha8Rng,
+    status: Status,
+    steps: usize,
+    episode_steps: usize,
+    episode_seed: u64,
+    tau_max: Vec<f64>,
+    tau_cmd: Vec<f64>,
+    reference: [Vec<f64>; 3],
+    scratch: [Vec<f64>; 2],
+    noise: Vec<f64>,
+    obs_dim: usize,
+    /// Compute `hydrodynamic_torque` (one more inverse-dynamics pass per simulator step).
+    pub compute_hydrodynamics: bool,
+    /// The last step's info.
+    pub info: StepInfo,
+}
+
+impl Env {
+    /// An env over `model` (its effects and current overridden by the config's).
+    pub fn new(model: Arc<Model>, config: ScenarioConfig) -> Result<Env> {
+        config.validate()?;
+        let n = model.dof();
+        let mut nominal = model;
+        if config.effects.is_some() || config.current.is_some() {
+            let mut m = (*nominal).clone();
+            if let Some(e) = config.effects {
+                m = m.with_effects(e);
+            }
+            if let Some(c) = config.current {
+                m = m.with_current(nalgebra::Vector3::new(c[0], c[1], c[2]));
+            }
+            nominal = Arc::new(m);
+        }
+        let trajectory = match &config.trajectory {
+            TrajectorySource::Fixed(t) => t.clone(),
+            TrajectorySource::Random(r) => {
+                if r.dof() != n {
+                    return Err(Error::SizeMismatch { name: "random trajectory centre".into(), expected: n, got: r.dof() });
+                }
+                r.sample(&mut ChaCha8Rng::seed_from_u64(0))
+            }
+        };
+        check_traj(&trajectory, n)?;
+        config.disturbance.check_dof(n)?;
+        check_len("tracking_weight", &config.reward.tracking_weight, n)?;
+        let obs_dim = base_len(n) + config.preview.count * n;
+        let noise = match config.observation_noise.len() {
+            0 => vec![],
+            1 => vec![config.observation_noise[0]; obs_dim],
+            k if k == obs_dim => config.observation_noise.clone(),
+            k => {
+                return Err(Error::InvalidParameter {
+                    name: "observation_noise".into(),
+                    value: format!("{k} values"),
+                    expected: format!("one standard deviation, or one per observation entry ({obs_dim})"),
+                })
+            }
+        };
+        let noise = if noise.iter().all(|s| *s == 0.0) { vec![] } else { noise };
+        let period = nominal.dt * config.frame_skip as f64;
+        let from_duration = (config.episode_duration / period).round();
+        if !(from_duration >= 1.0 && from_duration < 1e12) {
+            return Err(Error::InvalidParameter {
+                name: "episode_duration".into(),
+                value: config.episode_duration.to_string(),
+                expected: format!("at least one control period ({period} s)"),
+            });
+        }
+        let episode_steps = config.max_episode_steps.map_or(from_duration as usize, |m| m.min(from_duration as usize));
+        let mut sim = Simulator::new(nominal.clone());
+        sim.set_disturbance(config.disturbance.clone())?;
+        sim.set_temperature(config.temperature_schedule())?;
+        let z = || vec![0.0; n];
+        Ok(Env {
+            tau_max: nominal.torque_limits(),
+            nominal,
+            config: Arc::new(config),
+            sim,
+            trajectory,
+            scenario_rng: ChaCha8Rng::seed_from_u64(SCENARIO_STREAM_XOR),
+            seed_chain: ChaCha8Rng::seed_from_u64(SEED_CHAIN_XOR),
+            status: Status::NotReset,
+            steps: 0,
+            episode_steps,
+            episode_seed: 0,
+            tau_cmd: z(),
+            reference: [z(), z(), z()],
+            scratch: [z(), z()],
+            noise,
+            obs_dim,
+            compute_hydrodynamics: true,
+            info: StepInfo::new(n),
+        })
+    }
+
+    /// Number of joints (= action dimension).
+    pub fn dof(&self) -> usize {
+        self.nominal.dof()
+    }
+    /// Observation length, 7·dof + preview·dof.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    /// The configuration.
+    pub fn config(&self) -> &ScenarioConfig {
+        &self.config
+    }
+    /// The nominal model (after the config's overrides, before randomisation).
+    pub fn nominal_model(&self) -> &Arc<Model> {
+        &self.nominal
+    }
+    /// The model of the current episode (randomised, if domain randomisation is on).
+    pub fn model(&self) -> &Arc<Model> {
+        &self.sim.model
+    }
+    /// The simulator (state, last step record).
+    pub fn simulator(&self) -> &Simulator {
+        &self.sim
+    }
+    /// The current episode's reference trajectory.
+    pub fn trajectory(&self) -> &FourierTrajectory {
+        &self.trajectory
+    }
+    /// Episode status.
+    pub fn status(&self) -> Status {
+        self.status
+    }
+    /// Steps since reset.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+    /// Steps per episode (truncation).
+    pub fn episode_steps(&self) -> usize {
+        self.episode_steps
+    }
+    /// The seed of the current episode.
+    pub fn episode_seed(&self) -> u64 {
+        self.episode_seed
+    }
+    /// Control period, frame_skip · dt (s).
+    pub fn control_period(&self) -> f64 {
+        self.nominal.dt * self.config.frame_skip as f64
+    }
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.sim.state.time
+    }
+    /// Joint temperature now (°C) (not observed).
+    pub fn temperature(&self) -> f64 {
+        self.sim.state.temperature
+    }
+
+    /// Start an episode and write obs₀ into `obs` (length [`Env::obs_dim`]). `trajectory`
+    /// replaces the reference for this episode only.
+    pub fn reset(&mut self, seed: Option<u64>, trajectory: Option<&FourierTrajectory>, obs: &mut [f64]) -> Result<()> {
+        check_len("obs", obs, self.obs_dim)?;
+        let n = self.dof();
+        if let Some(t) = trajectory {
+            check_traj(t, n)?;
+        }
+        let seed = match seed {
+            Some(s) => {
+                self.seed_chain = ChaCha8Rng::seed_from_u64(s ^ SEED_CHAIN_XOR);
+                s
+            }
+            None => next_seed(&mut self.seed_chain),
+        };
+        self.episode_seed = seed;
+        self.scenario_rng = ChaCha8Rng::seed_from_u64(seed ^ SCENARIO_STREAM_XOR);
+        // Domain randomisation first, so its draws do not depend on the trajectory source.
+        let dr = &self.config.randomization;
+        if dr.is_active() {
+            let rng = &mut self.scenario_rng;
+            let mut draw = |r: Option<[f64; 2]>, k: usize| -> Vec<f64> {
+                match r {
+                    Some(r) => (0..k).map(|_| uniform_in(rng, r)).collect(),
+                    None => vec![1.0; k],
+                }
+            };
+            let mass = draw(dr.mass, n);
+            let friction = draw(dr.friction, n);
+            let drag = draw(dr.drag, 1)[0];
+            let added = draw(dr.added_mass, 1)[0];
+            let mut m = self.nominal.scaled(&mass, &friction, drag, added)?;
+            if let Some(w) = dr.current {
+                let c = self.nominal.current;
+                let dc = nalgebra::Vector3::new(uniform(rng, w[0]), uniform(rng, w[1]), uniform(rng, w[2]));
+                m = m.with_current(c + dc);
+            }
+            self.sim.model = Arc::new(m);
+        } else if !Arc::ptr_eq(&self.sim.model, &self.nominal) {
+            self.sim.model = self.nominal.clone();
+        }
+        match (trajectory, &self.config.trajectory) {
+            (Some(t), _) => self.trajectory = t.clone(),
+            (None, TrajectorySource::Fixed(t)) => {
+                if &self.trajectory != t {
+                    self.trajectory = t.clone();
+                }
+            }
+            (None, TrajectorySource::Random(r)) => self.trajectory = r.sample(&mut self.scenario_rng),
+        }
+        let [q, qd, qdd] = &mut self.reference;
+        self.trajectory.eval_into(0.0, q, qd, qdd);
+        self.sim.reset(seed, q, qd)?;
+        self.steps = 0;
+        self.status = Status::Running;
+        self.info.clear();
+        self.info.tracking_error.fill(0.0);
+        self.write_obs(obs, false);
+        Ok(())
+    }
+
+    /// One env step under the normalised action `action` ∈ [−1, 1]^dof; writes the new
+    /// observation into `obs` and the info into [`Env::info`].
+    /// Errors: wrong length or non-finite action; step before reset or after the episode
+    /// ended (`Error::State`). Divergence is not an error: it terminates the episode.
+    pub fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<StepResult> {
+        match self.status {
+            Status::NotReset => return Err(Error::State("step() called before reset()".into())),
+            Status::Done => {
+                return Err(Error::State("the episode has ended (terminated or truncated): call reset() before step()".into()))
+            }
+            Status::Running => {}
+        }
+        let n = self.dof();
+        check_vec("action", action, n)?;
+        check_len("obs", obs, self.obs_dim)?;
+        for i in 0..n {
+            self.tau_cmd[i] = action[i] * self.tau_max[i];
+        }
+        self.info.clear();
+        let mut done = 0usize;
+        let mut diverged = false;
+        let mut violated = false;
+        for _ in 0..self.config.frame_skip {
+            done += 1;
+            match self.sim.step(&self.tau_cmd) {
+                Ok(rec) => {
+                    violated = rec.joint_limit_violated;
+                    for i in 0..n {
+                        self.info.tau[i] += rec.tau_applied[i];
+                        self.info.disturbance_torque[i] += rec.disturbance[i];
+                        self.info.friction_torque[i] += rec.friction[i];
+                    }
+                    if self.compute_hydrodynamics {
+                        let b = self.sim.last_breakdown();
+                        for i in 0..n {
+                            self.info.hydrodynamic_torque[i] += b.hydrodynamic(i);
+                        }
+                    }
+                    if violated {
+                        break;
+                    }
+                }
+                Err(Error::Divergence { .. }) | Err(Error::NotPositiveDefinite { .. }) => {
+                    diverged = true;
+                    let rec = &self.sim.last;
+                    for i in 0..n {
+                        self.info.tau[i] += rec.tau_applied[i];
+                        self.info.disturbance_torque[i] += rec.disturbance[i];
+                        if rec.friction[i].is_finite() {
+                            self.info.friction_torque[i] += rec.friction[i];
+                        }
+                    }
+                    break;
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        if done > 1 {
+            let k = 1.0 / done as f64;
+            for v in [&mut self.info.tau, &mut self.info.disturbance_torque, &mut self.info.friction_torque, &mut self.info.hydrodynamic_torque] {
+                v.iter_mut().for_each(|x| *x *= k);
+            }
+        }
+        self.steps += 1;
+        // The observation of a diverged state that is no longer finite is the last finite one.
+        let st = &self.sim.state;
+        let finite = st.q.iter().chain(st.qd.iter()).all(|v| v.is_finite());
+        self.write_obs(obs, !finite);
+        let cfg = &self.config;
+        let w = &cfg.reward.tracking_weight;
+        let mut tracking = 0.0;
+        for i in 0..n {
+            let e = self.info.tracking_error[i];
+            tracking += w[i] * e * e;
+        }
+        let mut effort = 0.0;
+        for a in action {
+            let a = a.clamp(-1.0, 1.0);
+            effort += a * a;
+        }
+        let terminated = diverged || (violated && cfg.terminate_on_joint_limit);
+        let truncated = !terminated && self.steps >= self.episode_steps;
+        if terminated {
+            let remaining = self.episode_steps.saturating_sub(self.steps) as f64;
+            tracking += remaining * cfg.reward.termination_cost * w.iter().sum::<f64>();
+        }
+        self.info.reward_tracking = -tracking;
+        self.info.reward_effort = -cfg.reward.effort_weight * effort;
+        self.info.diverged = diverged;
+        self.info.joint_limit_violated = violated;
+        if terminated || truncated {
+            self.status = Status::Done;
+        }
+        Ok(StepResult { reward: self.info.reward_tracking + self.info.reward_effort, terminated, truncated })
+    }
+
+    /// The observation at the simulator's time from the simulator's state (or the state before
+    /// the last step, if `prev`); also sets `info.tracking_error`; adds the noise.
+    fn write_obs(&mut self, obs: &mut [f64], prev: bool) {
+        let n = self.dof();
+        let t = self.sim.state.time;
+        let [qr, qdr, qddr] = &mut self.reference;
+        self.trajectory.eval_into(t, qr, qdr, qddr);
+        let (q, qd): (&[f64], &[f64]) = if prev {
+            (&self.sim.last.q_prev, &self.sim.last.qd_prev)
+        } else {
+            (self.sim.state.q.as_slice(), self.sim.state.qd.as_slice())
+        };
+        write_observation(q, qd, qr, qdr, qddr, &mut obs[..base_len(n)]);
+        for i in 0..n {
+            self.info.tracking_error[i] = obs[2 * n + i];
+        }
+        let p = self.config.preview;
+        let [s1, s2] = &mut self.scratch;
+        for k in 0..p.count {
+            let off = base_len(n) + k * n;
+            let tk = t + (k + 1) as f64 * p.interval;
+            self.trajectory.eval_into(tk, &mut obs[off..off + n], s1, s2);
+        }
+        if !self.noise.is_empty() {
+            for (o, s) in obs.iter_mut().zip(&self.noise) {
+                let z: f64 = StandardNormal.sample(&mut self.scenario_rng);
+                *o += s * z;
+            }
+        }
+    }
+}
+
+fn check_traj(t: &FourierTrajectory, n: usize) -> Result<()> {
+    if t.dof != n {
+        return Err(Error::SizeMismatch { name: "trajectory dof".into(), expected: n, got: t.dof });
+    }
+    Ok(())
+}

@@ -1,0 +1,440 @@
+//! Unit tests of the episode logic against independent references: eq. (29) written out from
+//! Table 2, a bare `Simulator` driven by hand, closed-form reward sums, and N single envs.
+
+use crate::*;
+use std::sync::Arc;
+use uwarm_core::trajectory::{PAPER_BASE_FREQUENCY, PAPER_CENTRE_DEG, TABLE2_A, TABLE2_B};
+use uwarm_core::{paper_model, Error, Simulator, TemperatureSchedule};
+
+fn paper_env(cfg: ScenarioConfig) -> Env {
+    Env::new(Arc::new(paper_model()), cfg).unwrap()
+}
+
+fn actions(k: usize, n: usize, seed: u64) -> Vec<f64> {
+    // A small LCG: deterministic pseudo-random actions in [-1, 1], independent of the crate.
+    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (0..k * n)
+        .map(|_| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// q_d(0) of the tracking trajectory by eq. (29) at t = 0: Σ_j −B_{j,n}·κ/(ω_f j) + q_c.
+fn tracking_q0() -> Vec<f64> {
+    (0..6)
+        .map(|i| {
+            let s: f64 = (0..5).map(|j| -(TABLE2_B[j][i] * 2.5f64).to_radians() / (PAPER_BASE_FREQUENCY * (j + 1) as f64)).sum();
+            PAPER_CENTRE_DEG[i].to_radians() + s
+        })
+        .collect()
+}
+
+#[test]
+fn reset_starts_on_the_paper_trajectory() {
+    let mut env = paper_env(ScenarioConfig::paper());
+    let mut obs = vec![0.0; env.obs_dim()];
+    assert_eq!(obs.len(), 42);
+    env.reset(Some(3), None, &mut obs).unwrap();
+    let q0 = tracking_q0();
+    // q̇_d(0) = Σ_j A_{j,n} (eq. (29) differentiated at t = 0).
+    let qd0: Vec<f64> = (0..6).map(|i| (0..5).map(|j| (TABLE2_A[j][i] * 2.5f64).to_radians()).sum()).collect();
+    for i in 0..6 {
+        assert!((obs[i] - q0[i]).abs() < 1e-12, "q[{i}]");
+        assert!((obs[6 + i] - qd0[i]).abs() < 1e-12, "qd[{i}]");
+        assert_eq!(obs[12 + i], 0.0, "e starts at 0");
+        assert_eq!(obs[18 + i], 0.0, "ė starts at 0");
+        assert_eq!(obs[24 + i], obs[i]);
+    }
+    assert_eq!(env.temperature(), 15.0);
+}
+
+#[test]
+fn env_step_is_the_simulator_step_with_scaled_torque() {
+    // The timing contract: τ = a ⊙ τ_max on Simulator::reset(seed, q_d(0), q̇_d(0)).
+    let model = Arc::new(paper_model());
+    let mut env = Env::new(model.clone(), ScenarioConfig::paper()).unwrap();
+    let mut sim = Simulator::new(model.clone());
+    sim.set_disturbance(uwarm_core::Disturbance::paper()).unwrap();
+    sim.set_temperature(TemperatureSchedule::Linear { start: 15.0, end: 35.0, duration: 10.0 }).unwrap();
+    let traj = uwarm_core::FourierTrajectory::paper_tracking();
+    let (q0, qd0, _) = traj.eval(0.0);
+    sim.reset(11, &q0, &qd0).unwrap();
+    let mut obs = vec![0.0; 42];
+    env.reset(Some(11), None, &mut obs).unwrap();
+    let tau_max = model.torque_limits();
+    let acts = actions(200, 6, 1);
+    for k in 0..200 {
+        let a = &acts[k * 6..(k + 1) * 6];
+        let tau: Vec<f64> = (0..6).map(|i| a[i] * tau_max[i]).collect();
+        sim.step(&tau).unwrap();
+        let r = env.step(a, &mut obs).unwrap();
+        assert!(!r.terminated && !r.truncated);
+        let (qd_ref, vd_ref, ad_ref) = traj.eval(sim.state.time);
+        for i in 0..6 {
+            assert_eq!(obs[i], sim.state.q[i]);
+            assert_eq!(obs[6 + i], sim.state.qd[i]);
+            assert_eq!(obs[12 + i], qd_ref[i] - sim.state.q[i]);
+            assert_eq!(obs[18 + i], vd_ref[i] - sim.state.qd[i]);
+            assert_eq!(obs[36 + i], ad_ref[i]);
+            assert_eq!(env.info.tau[i], sim.last.tau_applied[i]);
+            assert_eq!(env.info.disturbance_torque[i], sim.last.disturbance[i]);
+        }
+    }
+}
+
+#[test]
+fn reward_terms_sum_to_the_reward_and_match_their_formula() {
+    let mut env = paper_env(ScenarioConfig::paper());
+    let mut obs = vec![0.0; 42];
+    env.reset(Some(0), None, &mut obs).unwrap();
+    let acts = actions(300, 6, 2);
+    for k in 0..300 {
+        let a: Vec<f64> = acts[k * 6..(k + 1) * 6].iter().map(|x| 1.5 * x).collect();
+        let r = env.step(&a, &mut obs).unwrap();
+        let i = &env.info;
+        assert_eq!(r.reward, i.reward_tracking + i.reward_effort);
+        let track: f64 = (0..6).map(|j| 10.0 * obs[12 + j] * obs[12 + j]).sum();
+        let effort: f64 = a.iter().map(|x| x.clamp(-1.0, 1.0).powi(2)).sum::<f64>() * 1e-3;
+        assert!((i.reward_tracking + track).abs() <= 1e-12 * track.max(1.0));
+        assert!((i.reward_effort + effort).abs() <= 1e-15);
+        assert_eq!(&i.tracking_error[..], &obs[12..18]);
+    }
+}
+
+fn rollout(env: &mut Env, seed: Option<u64>, acts: &[f64]) -> Vec<f64> {
+    let mut obs = vec![0.0; env.obs_dim()];
+    env.reset(seed, None, &mut obs).unwrap();
+    let mut all = obs.clone();
+    for a in acts.chunks(env.dof()) {
+        let r = env.step(a, &mut obs).unwrap();
+        all.extend_from_slice(&obs);
+        all.push(r.reward);
+        if r.terminated || r.truncated {
+            break;
+        }
+    }
+    all
+}
+
+#[test]
+fn same_seed_same_rollout_different_seed_different() {
+    let acts = actions(100, 6, 3);
+    for cfg in [ScenarioConfig::paper(), ScenarioConfig::paper_random()] {
+        let a = rollout(&mut paper_env(cfg.clone()), Some(7), &acts);
+        let b = rollout(&mut paper_env(cfg.clone()), Some(7), &acts);
+        let c = rollout(&mut paper_env(cfg.clone()), Some(8), &acts);
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+    }
+}
+
+#[test]
+fn unseeded_resets_follow_the_seed_chain() {
+    let acts = actions(50, 6, 4);
+    let mut e1 = paper_env(ScenarioConfig::paper_random());
+    let mut e2 = paper_env(ScenarioConfig::paper_random());
+    let a1 = rollout(&mut e1, Some(42), &acts);
+    let b1 = rollout(&mut e1, None, &acts);
+    let a2 = rollout(&mut e2, Some(42), &acts);
+    let b2 = rollout(&mut e2, None, &acts);
+    assert_eq!(a1, a2);
+    assert_eq!(b1, b2);
+    assert_ne!(a1, b1, "a new episode draws a new trajectory and noise");
+}
+
+#[test]
+fn random_trajectories_respect_their_bounds_and_vary() {
+    let dist = RandomFourier::paper();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
+    let mut firsts = vec![];
+    for _ in 0..20 {
+        let t = dist.sample(&mut rng);
+        let (q0, _, _) = t.eval(0.0);
+        firsts.push(q0[0]);
+        let mean = t.q_init.clone();
+        for k in 0..1000 {
+            let (q, qd, _) = t.eval(k as f64 * 0.01);
+            for i in 0..6 {
+                assert!(qd[i].abs() <= 1.4 + 1e-12);
+                assert!((q[i] - mean[i]).abs() <= 62f64.to_radians() + 1e-12);
+            }
+        }
+        for i in 0..6 {
+            assert!((t.q_init[i] - dist.centre[i]).abs() <= 10f64.to_radians());
+        }
+    }
+    firsts.dedup();
+    assert_eq!(firsts.len(), 20);
+}
+
+#[test]
+fn batch_equals_single_envs_for_any_thread_count_across_autoreset() {
+    // Short episodes (40 steps), a joint-limit-free scenario, 100 steps: two autoresets.
+    let cfg = ScenarioConfig { episode_duration: 0.04, ..ScenarioConfig::paper_random() };
+    let n = 9;
+    let steps = 100;
+    let acts = actions(steps, 6 * n, 5);
+    // Reference: single envs with Gymnasium's NEXT_STEP semantics written out.
+    let mut singles: Vec<Env> = (0..n).map(|_| paper_env(cfg.clone())).collect();
+    let mut ref_obs = vec![vec![0.0; 42]; n];
+    for (i, e) in singles.iter_mut().enumerate() {
+        e.reset(Some(100 + i as u64), None, &mut ref_obs[i]).unwrap();
+    }
+    let mut expected = vec![];
+    let mut pending = vec![false; n];
+    for k in 0..steps {
+        for i in 0..n {
+            if pending[i] {
+                singles[i].reset(None, None, &mut ref_obs[i]).unwrap();
+                pending[i] = false;
+                expected.push((ref_obs[i].clone(), 0.0, false, false, false));
+            } else {
+                let r = singles[i].step(&acts[(k * n + i) * 6..(k * n + i + 1) * 6], &mut ref_obs[i]).unwrap();
+                pending[i] = r.terminated || r.truncated;
+                expected.push((ref_obs[i].clone(), r.reward, r.terminated, r.truncated, true));
+            }
+        }
+    }
+    assert!(expected.iter().filter(|e| e.3).count() >= 2 * n);
+    for threads in [1, 2, 3] {
+        let mut b = BatchEnv::new(Arc::new(paper_model()), cfg.clone(), n, Some(threads)).unwrap();
+        let seeds: Vec<Option<u64>> = (0..n).map(|i| Some(100 + i as u64)).collect();
+        let mut obs = vec![0.0; n * 42];
+        b.reset(&seeds, None, &mut obs).unwrap();
+        let (mut rew, mut te, mut tr, mut hi) = (vec![0.0; n], vec![false; n], vec![false; n], vec![false; n]);
+        let mut bufs = vec![vec![0.0; n * 6]; 5];
+        let (mut rt, mut re) = (vec![0.0; n], vec![0.0; n]);
+        let mut got = vec![];
+        for k in 0..steps {
+            let [e, t, d, f, h] = &mut bufs[..] else { unreachable!() };
+            let out = BatchOut {
+                obs: &mut obs,
+                reward: &mut rew,
+                terminated: &mut te,
+                truncated: &mut tr,
+                has_info: &mut hi,
+                tracking_error: e,
+                tau: t,
+                disturbance_torque: d,
+                friction_torque: f,
+                hydrodynamic_torque: h,
+                reward_tracking: &mut rt,
+                reward_effort: &mut re,
+            };
+            b.step(&acts[k * n * 6..(k + 1) * n * 6], out).unwrap();
+            for i in 0..n {
+                got.push((obs[i * 42..(i + 1) * 42].to_vec(), rew[i], te[i], tr[i], hi[i]));
+                if hi[i] {
+                    assert_eq!(rew[i], rt[i] + re[i]);
+                }
+            }
+        }
+        assert!(got == expected, "batch differs from single envs with {threads} threads");
+    }
+}
+
+#[test]
+fn bad_input_and_order_errors() {
+    let mut env = paper_env(ScenarioConfig { episode_duration: 0.003, ..ScenarioConfig::paper() });
+    let mut obs = vec![0.0; 42];
+    assert!(matches!(env.step(&[0.0; 6], &mut obs), Err(Error::State(_))));
+    env.reset(Some(0), None, &mut obs).unwrap();
+    assert!(matches!(env.step(&[0.0; 5], &mut obs), Err(Error::SizeMismatch { .. })));
+    assert!(matches!(env.step(&[0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0], &mut obs), Err(Error::NonFinite { index: 1, .. })));
+    assert!(matches!(env.step(&[f64::INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0], &mut obs), Err(Error::NonFinite { .. })));
+    assert_eq!(env.steps(), 0, "rejected actions do not move the env");
+    assert!(!env.step(&[0.0; 6], &mut obs).unwrap().truncated);
+    assert!(!env.step(&[0.0; 6], &mut obs).unwrap().truncated);
+    assert!(env.step(&[0.0; 6], &mut obs).unwrap().truncated, "3 ms at 1 kHz: truncated at step 3");
+    assert!(matches!(env.step(&[0.0; 6], &mut obs), Err(Error::State(_))));
+    for cfg in [
+        ScenarioConfig { frame_skip: 0, ..ScenarioConfig::paper() },
+        ScenarioConfig { episode_duration: -1.0, ..ScenarioConfig::paper() },
+        ScenarioConfig { episode_duration: 1e-5, ..ScenarioConfig::paper() },
+        ScenarioConfig { observation_noise: vec![0.1; 5], ..ScenarioConfig::paper() },
+        ScenarioConfig { observation_noise: vec![-0.1], ..ScenarioConfig::paper() },
+        ScenarioConfig { reward: RewardConfig { effort_weight: f64::NAN, ..RewardConfig::default_for(6) }, ..ScenarioConfig::paper() },
+        ScenarioConfig { randomization: DomainRandomization { mass: Some([1.2, 0.8]), ..Default::default() }, ..ScenarioConfig::paper() },
+        ScenarioConfig { preview: PreviewConfig { count: 2, interval: 0.0 }, ..ScenarioConfig::paper() },
+    ] {
+        assert!(Env::new(Arc::new(paper_model()), cfg).is_err());
+    }
+}
+
+#[test]
+fn divergence_and_joint_limits_terminate_with_the_remaining_cost() {
+    // Divergence: a model whose divergence speed is 0.2 rad/s; full torque exceeds it fast.
+    let mut m = paper_model();
+    m.joints.iter_mut().for_each(|j| j.velocity_limit = 0.2);
+    let mut env = Env::new(Arc::new(m), ScenarioConfig { trajectory: TrajectorySource::Fixed(fixed_centre()), ..ScenarioConfig::paper() }).unwrap();
+    let mut obs = vec![0.0; 42];
+    env.reset(Some(0), None, &mut obs).unwrap();
+    let mut k = 0;
+    let r = loop {
+        k += 1;
+        let r = env.step(&[1.0; 6], &mut obs).unwrap();
+        if r.terminated {
+            break r;
+        }
+        assert!(k < 2000);
+    };
+    assert!(env.info.diverged && !r.truncated);
+    assert!(obs.iter().all(|v| v.is_finite()));
+    let track: f64 = (0..6).map(|j| 10.0 * obs[12 + j].powi(2)).sum();
+    let remaining = (10_000 - k) as f64;
+    let expected = -(track + remaining * 60.0);
+    assert!((env.info.reward_tracking - expected).abs() < 1e-9 * expected.abs());
+    assert!(matches!(env.step(&[0.0; 6], &mut obs), Err(Error::State(_))));
+    // Joint limits: ±10° around the start, pushed at full torque.
+    let mut m = paper_model();
+    m.joints.iter_mut().for_each(|j| j.position_limits = [-0.2, 0.2]);
+    let mut env = Env::new(Arc::new(m), ScenarioConfig { trajectory: TrajectorySource::Fixed(fixed_centre_zero()), ..ScenarioConfig::paper() }).unwrap();
+    env.reset(Some(0), None, &mut obs).unwrap();
+    let mut k = 0;
+    loop {
+        k += 1;
+        if env.step(&[1.0; 6], &mut obs).unwrap().terminated {
+            break;
+        }
+        assert!(k < 5000);
+    }
+    assert!(env.info.joint_limit_violated && !env.info.diverged);
+    assert!(obs[..6].iter().any(|q| q.abs() > 0.2));
+}
+
+fn fixed_centre() -> uwarm_core::FourierTrajectory {
+    let q: Vec<f64> = PAPER_CENTRE_DEG.iter().map(|d| d.to_radians()).collect();
+    uwarm_core::FourierTrajectory::new(vec![0.0; 6], vec![0.0; 6], q, 1.0).unwrap()
+}
+
+fn fixed_centre_zero() -> uwarm_core::FourierTrajectory {
+    uwarm_core::FourierTrajectory::new(vec![0.0; 6], vec![0.0; 6], vec![0.0; 6], 1.0).unwrap()
+}
+
+#[test]
+fn frame_skip_holds_the_torque_and_averages_the_info() {
+    let model = Arc::new(paper_model());
+    let cfg = ScenarioConfig { frame_skip: 5, ..ScenarioConfig::paper() };
+    let mut env = Env::new(model.clone(), cfg).unwrap();
+    assert_eq!(env.episode_steps(), 2000);
+    assert!((env.control_period() - 0.005).abs() < 1e-15);
+    let mut sim = Simulator::new(model.clone());
+    sim.set_disturbance(uwarm_core::Disturbance::paper()).unwrap();
+    sim.set_temperature(TemperatureSchedule::paper(10.0)).unwrap();
+    let (q0, qd0, _) = uwarm_core::FourierTrajectory::paper_tracking().eval(0.0);
+    sim.reset(9, &q0, &qd0).unwrap();
+    let mut obs = vec![0.0; 42];
+    env.reset(Some(9), None, &mut obs).unwrap();
+    let a = [0.3, -0.2, 0.1, 0.05, -0.4, 0.2];
+    let tau: Vec<f64> = (0..6).map(|i| a[i] * model.torque_limits()[i]).collect();
+    let mut dsum = [0.0; 6];
+    for _ in 0..5 {
+        sim.step(&tau).unwrap();
+        for i in 0..6 {
+            dsum[i] += sim.last.disturbance[i];
+        }
+    }
+    env.step(&a, &mut obs).unwrap();
+    for i in 0..6 {
+        assert_eq!(obs[i], sim.state.q[i]);
+        assert!((env.info.disturbance_torque[i] - dsum[i] / 5.0).abs() < 1e-12);
+        assert!((env.info.tau[i] - tau[i]).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn preview_appends_future_reference_positions() {
+    let cfg = ScenarioConfig { preview: PreviewConfig { count: 3, interval: 0.05 }, ..ScenarioConfig::paper() };
+    let mut env = paper_env(cfg);
+    assert_eq!(env.obs_dim(), 60);
+    let mut obs = vec![0.0; 60];
+    env.reset(Some(0), None, &mut obs).unwrap();
+    env.step(&[0.0; 6], &mut obs).unwrap();
+    let t = env.time();
+    let tr = uwarm_core::FourierTrajectory::paper_tracking();
+    for k in 1..=3 {
+        let (q, _, _) = tr.eval(t + k as f64 * 0.05);
+        assert_eq!(&obs[42 + (k - 1) * 6..42 + k * 6], &q[..]);
+    }
+}
+
+#[test]
+fn observation_noise_leaves_the_physics_alone() {
+    let sigma = 0.01;
+    let mut noisy = paper_env(ScenarioConfig { observation_noise: vec![sigma], ..ScenarioConfig::paper() });
+    let mut clean = paper_env(ScenarioConfig::paper());
+    let (mut o1, mut o2) = (vec![0.0; 42], vec![0.0; 42]);
+    noisy.reset(Some(1), None, &mut o1).unwrap();
+    clean.reset(Some(1), None, &mut o2).unwrap();
+    let (mut s, mut s2, mut cnt) = (0.0, 0.0, 0.0);
+    let acts = actions(500, 6, 6);
+    for a in acts.chunks(6) {
+        let r1 = noisy.step(a, &mut o1).unwrap();
+        let r2 = clean.step(a, &mut o2).unwrap();
+        assert_eq!(noisy.simulator().state.q, clean.simulator().state.q);
+        assert_eq!(r1.reward, r2.reward, "the reward uses the true error");
+        for i in 0..42 {
+            let d = o1[i] - o2[i];
+            s += d;
+            s2 += d * d;
+            cnt += 1.0;
+        }
+    }
+    let (mean, sd) = (s / cnt, (s2 / cnt - (s / cnt).powi(2)).sqrt());
+    assert!(mean.abs() < 4.0 * sigma / cnt.sqrt(), "{mean}");
+    assert!((sd / sigma - 1.0).abs() < 0.03, "{sd}");
+}
+
+#[test]
+fn domain_randomization_draws_within_ranges_per_seed() {
+    let dr = DomainRandomization {
+        mass: Some([0.8, 1.2]),
+        friction: Some([0.5, 1.5]),
+        drag: Some([0.9, 1.1]),
+        added_mass: Some([0.7, 1.3]),
+        current: Some([0.1, 0.2, 0.0]),
+    };
+    let nominal = paper_model();
+    let mut env = paper_env(ScenarioConfig { randomization: dr, ..ScenarioConfig::paper() });
+    let mut obs = vec![0.0; 42];
+    let mut masses = vec![];
+    for seed in [0u64, 1, 0] {
+        env.reset(Some(seed), None, &mut obs).unwrap();
+        let m = env.model();
+        for i in 0..6 {
+            let f = m.links[i].mass / nominal.links[i].mass;
+            assert!((0.8..=1.2).contains(&f), "{f}");
+        }
+        assert!(m.current.x.abs() <= 0.1 && m.current.y.abs() <= 0.2 && m.current.z == 0.0);
+        masses.push(m.links[1].mass);
+    }
+    assert_eq!(masses[0], masses[2]);
+    assert_ne!(masses[0], masses[1]);
+    // The first step still matches a simulator on the drawn model (the physics uses it).
+    let mut sim = Simulator::new(env.model().clone());
+    sim.set_disturbance(uwarm_core::Disturbance::paper()).unwrap();
+    sim.set_temperature(TemperatureSchedule::paper(10.0)).unwrap();
+    let (q0, qd0, _) = uwarm_core::FourierTrajectory::paper_tracking().eval(0.0);
+    sim.reset(0, &q0, &qd0).unwrap();
+    sim.step(&[0.0; 6]).unwrap();
+    env.step(&[0.0; 6], &mut obs).unwrap();
+    assert_eq!(&obs[..6], sim.state.q.as_slice());
+}
+
+#[test]
+fn reset_options_trajectory_lasts_one_episode() {
+    let mut env = paper_env(ScenarioConfig::paper());
+    let mut obs = vec![0.0; 42];
+    let other = uwarm_core::FourierTrajectory::paper_excitation();
+    env.reset(Some(0), Some(&other), &mut obs).unwrap();
+    assert_eq!(&obs[..6], &other.eval(0.0).0[..]);
+    env.reset(Some(0), None, &mut obs).unwrap();
+    let q0 = tracking_q0();
+    for i in 0..6 {
+        assert!((obs[i] - q0[i]).abs() < 1e-12);
+    }
+    let bad = uwarm_core::FourierTrajectory::new(vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], 1.0).unwrap();
+    assert!(matches!(env.reset(Some(0), Some(&bad), &mut obs), Err(Error::SizeMismatch { .. })));
+}
