@@ -210,6 +210,35 @@ impl BatchEnv {
         Ok(())
     }
 
+    /// Reset now (seed: the next of each env's chain) every env that ended on the last step,
+    /// writing their rows of `obs` (N × obs_dim; other rows untouched) and clearing their
+    /// autoreset flags: the same-step autoreset of stable-baselines3's `VecEnv`.
+    pub fn reset_done(&mut self, obs: &mut [f64]) -> Result<()> {
+        let d = self.obs_dim();
+        check_len("obs", obs, self.num_envs() * d)?;
+        let envs = &mut self.envs;
+        let flags = &mut self.needs_reset;
+        let r: Result<()> = self.pool.install(|| {
+            use rayon::prelude::*;
+            envs.par_iter_mut()
+                .zip(flags.par_iter_mut())
+                .zip(obs.par_chunks_mut(d))
+                .with_min_len(LEAF)
+                .map(|((e, f), o)| {
+                    if *f {
+                        *f = false;
+                        e.reset(None, None, o)
+                    } else {
+                        Ok(())
+                    }
+                })
+                .collect::<Vec<_>>()
+                .into_iter()
+                .collect()
+        });
+        r
+    }
+
     /// Step every env with its row of `actions` (N × dof, normalised torques), autoresetting
     /// those that ended on the previous step. Inputs are checked before any env moves.
     pub fn step(&mut self, actions: &[f64], out: BatchOut<'_>) -> Result<()> {

@@ -96,6 +96,11 @@ impl RandomFourier {
         Ok(())
     }
 
+    /// Draw one trajectory from a ChaCha8 stream seeded with `seed`.
+    pub fn sample_seeded(&self, seed: u64) -> FourierTrajectory {
+        self.sample(&mut <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed))
+    }
+
     /// Draw one trajectory from `rng` (a fixed number of draws: 2·harmonics·dof + dof).
     pub fn sample(&self, rng: &mut ChaCha8Rng) -> FourierTrajectory {
         let (n, h, w) = (self.dof(), self.harmonics, self.base_frequency);

@@ -23,6 +23,20 @@ pub const SCENARIO_STREAM_XOR: u64 = 0x9E37_79B9_7F4A_7C15;
 /// XOR applied to an explicit seed to seed the chain of later episodes' seeds.
 pub const SEED_CHAIN_XOR: u64 = 0xD1B5_4A32_D192_ED03;
 
+/// Observation bounds per block (q, q̇, e, ė, q_d, q̇_d, q̈_d; the preview uses the position
+/// bound): generous finite limits (rad, rad/s, rad/s²) far outside any state the simulator
+/// reaches before it reports divergence (|q̇| > 3 rad/s for the paper arm). The observation is
+/// clamped to them, so it always lies in the observation space.
+pub const OBSERVATION_BOUNDS: [f64; 7] = [
+    4.0 * std::f64::consts::PI,
+    100.0,
+    8.0 * std::f64::consts::PI,
+    200.0,
+    4.0 * std::f64::consts::PI,
+    100.0,
+    1000.0,
+];
+
 /// Where the env is in its episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
@@ -202,6 +216,11 @@ impl Env {
     /// Observation length, 7·dof + preview·dof.
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
+    }
+    /// Upper observation bounds (the lower ones are their negatives), see [`OBSERVATION_BOUNDS`].
+    pub fn observation_high(&self) -> Vec<f64> {
+        let n = self.dof();
+        (0..self.obs_dim).map(|k| obs_bound(k, n)).collect()
     }
     /// The configuration.
     pub fn config(&self) -> &ScenarioConfig {
@@ -438,6 +457,20 @@ impl Env {
                 *o += s * z;
             }
         }
+        for (k, o) in obs.iter_mut().enumerate() {
+            let b = obs_bound(k, n);
+            *o = o.clamp(-b, b);
+        }
+    }
+}
+
+/// The bound of observation entry k (n joints): its block's, the position bound for the preview.
+#[inline]
+fn obs_bound(k: usize, n: usize) -> f64 {
+    if k < base_len(n) {
+        OBSERVATION_BOUNDS[k / n]
+    } else {
+        OBSERVATION_BOUNDS[0]
     }
 }
 

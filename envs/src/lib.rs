@@ -28,7 +28,7 @@ pub mod env;
 
 pub use batch::{BatchEnv, BatchOut};
 pub use config::{DomainRandomization, PreviewConfig, RandomFourier, RewardConfig, ScenarioConfig, TrajectorySource};
-pub use env::{Env, Status, StepInfo, StepResult, SCENARIO_STREAM_XOR, SEED_CHAIN_XOR};
+pub use env::{Env, Status, StepInfo, StepResult, OBSERVATION_BOUNDS, SCENARIO_STREAM_XOR, SEED_CHAIN_XOR};
 
 #[cfg(test)]
 mod tests;

@@ -17,6 +17,8 @@ from ._core import (
     __version__,
 )
 from .errors import UnderwaterArmError
+from .envs import RandomFourierTrajectories, UnderwaterArmEnv, UnderwaterArmVectorEnv, register_envs
+register_envs()
 
 __all__ = [
     "ArmModel",

@@ -2,6 +2,7 @@
 //! argument conversion, error conversion and GIL release; the physics lives in `uwarm-core`.
 
 mod convert;
+mod env;
 mod errors;
 
 use convert::{read_into, vec_n, Buf};
@@ -753,5 +754,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TemperatureSchedule>()?;
     m.add_class::<FourierTrajectory>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    env::register(m)?;
     Ok(())
 }

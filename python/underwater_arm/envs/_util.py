@@ -1,0 +1,90 @@
+"""Argument handling shared by the single and the vector environment."""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+from .. import errors
+from .._core import ArmModel
+
+
+def resolve_model(model: Any) -> ArmModel:
+    """``None`` → the paper arm; an :class:`ArmModel`; or a path to a TOML arm file
+    (``.urdf``: imported with :meth:`ArmModel.from_urdf`, in air unless the file says so)."""
+    if model is None:
+        return ArmModel.paper()
+    if isinstance(model, ArmModel):
+        return model
+    if isinstance(model, (str, os.PathLike)):
+        path = os.fspath(model)
+        if path.lower().endswith(".urdf"):
+            return ArmModel.from_urdf(path)
+        return ArmModel.from_file(path)
+    raise errors.InvalidParameterError(
+        f"model = {model!r}: expected an ArmModel or a path to an arm file (TOML or URDF)"
+    )
+
+
+def frame_skip_from(model: ArmModel, frame_skip: Any, control_period: Any) -> int | None:
+    """The frame skip from either ``frame_skip`` or ``control_period`` (s), not both."""
+    if control_period is None:
+        if frame_skip is None:
+            return None
+        if isinstance(frame_skip, bool) or not isinstance(frame_skip, int) or frame_skip < 1:
+            raise errors.InvalidParameterError(f"frame_skip = {frame_skip!r}: expected an integer ≥ 1")
+        return frame_skip
+    if frame_skip is not None:
+        raise errors.InvalidParameterError(
+            f"frame_skip = {frame_skip!r} and control_period = {control_period!r}: give one of them, not both"
+        )
+    try:
+        cp = float(control_period)
+    except (TypeError, ValueError):
+        raise errors.InvalidParameterError(
+            f"control_period = {control_period!r}: expected a time in seconds"
+        ) from None
+    k = cp / model.dt
+    if not (math.isfinite(k) and k >= 0.5 and abs(k - round(k)) <= 1e-9 * max(1.0, k)):
+        raise errors.InvalidParameterError(
+            f"control_period = {control_period!r}: expected a positive multiple of the model's time step {model.dt} s"
+        )
+    return int(round(k))
+
+
+def core_kwargs(model: ArmModel, **kw: Any) -> dict[str, Any]:
+    """The keyword arguments of the Rust env: everything given, ``None`` dropped (the
+    scenario default), except ``disturbance`` where ``None`` means no disturbance."""
+    fs = frame_skip_from(model, kw.pop("frame_skip"), kw.pop("control_period"))
+    out = {k: v for k, v in kw.items() if v is not None and k != "disturbance"}
+    out["disturbance"] = kw["disturbance"]
+    if fs is not None:
+        out["frame_skip"] = fs
+    return out
+
+
+def reset_trajectory(options: dict[str, Any] | None) -> Any:
+    """The trajectory of ``reset(options={"trajectory": ...})`` (or None)."""
+    if options is None:
+        return None
+    if not isinstance(options, dict):
+        raise errors.InvalidParameterError(f"options = {options!r}: expected a dict or None")
+    unknown = set(options) - {"trajectory"}
+    if unknown:
+        raise errors.InvalidParameterError(
+            f"options keys {sorted(unknown)!r}: expected only 'trajectory'"
+        )
+    from .._core import FourierTrajectory
+
+    t = options.get("trajectory")
+    if t is not None and not isinstance(t, FourierTrajectory):
+        raise errors.InvalidParameterError(
+            f"options['trajectory'] = {t!r}: expected an underwater_arm.FourierTrajectory"
+        )
+    return t
+
+
+def rebuild_random_trajectories(cls: type, kwargs: dict[str, Any]) -> Any:
+    """Unpickling helper of :class:`RandomFourierTrajectories` (keyword-only constructor)."""
+    return cls(**kwargs)

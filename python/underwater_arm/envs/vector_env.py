@@ -1,0 +1,151 @@
+"""The Rust-batched Gymnasium ``VectorEnv`` of ``UnderwaterArm`` (``vector_entry_point``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .. import errors
+from .._core import _BatchEnv
+from ._util import core_kwargs, reset_trajectory, resolve_model
+
+
+class UnderwaterArmVectorEnv(VectorEnv):
+    """N ``UnderwaterArmEnv`` s stepped together in Rust, in one call with the GIL released,
+    on a thread pool (``num_threads``, default one per core). Each env has its own RNG streams;
+    the results are bit-identical to N single envs seeded ``seed, seed + 1, …`` whatever the
+    thread count.
+
+    Autoreset follows Gymnasium's NEXT_STEP mode: the step after env i terminated or truncated
+    resets it (with the next seed of its own chain) and returns its reset observation, reward
+    0, ``terminated = truncated = False``; its entries of ``info`` are masked out
+    (``info["_tracking_error"][i]`` is False). ``info`` holds the single env's keys as arrays
+    (N × dof or N) with Gymnasium's "_key" masks.
+
+    Keyword arguments: those of :class:`UnderwaterArmEnv` (``render_mode`` must be None), plus
+    ``num_envs`` and ``num_threads``; ``max_episode_steps`` comes from the registration.
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        *,
+        num_threads: int | None = None,
+        model: Any = None,
+        frame_skip: int | None = None,
+        control_period: float | None = None,
+        episode_duration: float | None = None,
+        trajectory: Any = None,
+        disturbance: Any = "gaussian",
+        disturbance_scale: Any = None,
+        disturbance_params: Any = None,
+        temperature: Any = None,
+        hydrodynamics: bool | None = None,
+        buoyancy: bool | None = None,
+        friction: bool | None = None,
+        current: Any = None,
+        observation_noise: Any = None,
+        domain_randomization: dict[str, Any] | None = None,
+        preview: int | None = None,
+        preview_interval: float | None = None,
+        tracking_weight: Any = None,
+        effort_weight: float | None = None,
+        termination_cost: float | None = None,
+        terminate_on_joint_limit: bool | None = None,
+        max_episode_steps: int | None = None,
+    ) -> None:
+        if render_mode is not None:
+            raise errors.InvalidParameterError(
+                f"render_mode = {render_mode!r}: the batched env does not render; use a single env"
+            )
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise errors.InvalidParameterError(f"num_envs = {num_envs!r}: expected an integer ≥ 1")
+        if num_threads is not None and (isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1):
+            raise errors.InvalidParameterError(f"num_threads = {num_threads!r}: expected an integer ≥ 1 or None")
+        self._kwargs = dict(
+            num_envs=num_envs, num_threads=num_threads, model=model, frame_skip=frame_skip,
+            control_period=control_period, episode_duration=episode_duration,
+            trajectory=trajectory, disturbance=disturbance, disturbance_scale=disturbance_scale,
+            disturbance_params=disturbance_params, temperature=temperature,
+            hydrodynamics=hydrodynamics, buoyancy=buoyancy, friction=friction, current=current,
+            observation_noise=observation_noise, domain_randomization=domain_randomization,
+            preview=preview, preview_interval=preview_interval, tracking_weight=tracking_weight,
+            effort_weight=effort_weight, termination_cost=termination_cost,
+            terminate_on_joint_limit=terminate_on_joint_limit, max_episode_steps=max_episode_steps,
+        )
+        kw = dict(self._kwargs)
+        kw.pop("num_envs")
+        kw.pop("num_threads")
+        self.arm_model = resolve_model(kw.pop("model"))
+        self._core = _BatchEnv(self.arm_model, num_envs, num_threads, **core_kwargs(self.arm_model, **kw))
+        n, d = self._core.dof, self._core.obs_dim
+        high = self._core.observation_high
+        self.num_envs = num_envs
+        self.render_mode = None
+        self.single_action_space = spaces.Box(-1.0, 1.0, (n,), np.float32)
+        self.single_observation_space = spaces.Box(-high, high, (d,), np.float64)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.torque_limits = self._core.torque_limits
+        self.control_period = self._core.control_period
+        self.episode_steps = self._core.episode_steps
+        self.num_threads = self._core.num_threads
+        self._seeded = False
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every env. ``seed``: an int (env i gets seed + i), a list of one int or None
+        per env, or None. ``options={"trajectory": FourierTrajectory}`` for all envs."""
+        trajectory = reset_trajectory(options)
+        for s in seed if isinstance(seed, (list, tuple)) else [seed]:
+            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0):
+                raise errors.InvalidParameterError(f"seed = {s!r}: expected a non-negative integer or None")
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != self.num_envs:
+                raise errors.ShapeError(f"seed: expected {self.num_envs} seeds, got {len(seed)}")
+            seeds = list(seed)
+            first = next((s for s in seeds if s is not None), None)
+            super().reset(seed=None if first is None else int(first))
+        else:
+            super().reset(seed=seed)
+            if seed is None:
+                if self._seeded:
+                    seeds = [None] * self.num_envs
+                else:
+                    base = int(self.np_random.integers(0, 2**62))
+                    seeds = [base + i for i in range(self.num_envs)]
+            else:
+                seeds = [seed + i for i in range(self.num_envs)]
+        if any(s is not None for s in seeds):
+            self._seeded = True
+        obs = self._core.reset([None if s is None else int(s) for s in seeds], trajectory)
+        return obs, {}
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if isinstance(actions, np.ndarray) and actions.dtype.kind not in "fiu":
+            raise errors.InvalidParameterError(
+                f"actions dtype = {actions.dtype}: expected a float array of shape ({self.num_envs}, {self._core.dof})"
+            )
+        return self._core.step(actions)
+
+    def reset_done(self, obs: np.ndarray) -> None:
+        """Reset now the envs that ended on the last step, writing their rows of ``obs`` in
+        place (the same-step autoreset that stable-baselines3's ``VecEnv`` expects)."""
+        self._core.reset_done(obs)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"kwargs": self._kwargs}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["kwargs"])  # type: ignore[misc]
+
+    def close_extras(self, **kwargs: Any) -> None:
+        pass
