@@ -155,7 +155,7 @@ def test_sb3_adapter_same_step_autoreset():
     # Reference: the Gymnasium NEXT_STEP batch; SB3 sees each reset one step earlier.
     ref = make_vec(n, **SCENARIO)
     ref.reset(seed=20)
-    sb3 = UnderwaterArmSB3VecEnv(make_vec(n, **SCENARIO))
+    sb3 = UnderwaterArmSB3VecEnv(make_vec(n, **SCENARIO), info_keys="all")
     sb3.seed(20)
     sb3.reset()
     k_ref = 0
@@ -165,6 +165,7 @@ def test_sb3_adapter_same_step_autoreset():
         r_obs, r_rew, r_te, r_tr, _ = ref.step(actions[k])
         np.testing.assert_array_equal(rew, r_rew.astype(np.float32))
         for i in range(n):
+            assert set(infos[i]) >= {"tau", "tracking_error", "TimeLimit.truncated"}
             if dones[i]:
                 np.testing.assert_array_equal(infos[i]["terminal_observation"], r_obs[i])
                 assert infos[i]["TimeLimit.truncated"] == bool(r_tr[i] and not r_te[i])
@@ -177,3 +178,15 @@ def test_sb3_adapter_same_step_autoreset():
             k_ref += 1
             break
     assert k_ref == 1, "an episode of 30 steps ended within 70 steps"
+
+
+def test_hydrodynamic_info_can_be_switched_off():
+    venv = make_vec(2, hydrodynamic_info=False)
+    venv.reset(seed=0)
+    info = venv.step(np.zeros((2, 6)))[4]
+    assert "hydrodynamic_torque" not in info and "tau" in info
+    env = gym.make("UnderwaterArm-v0", hydrodynamic_info=False)
+    env.reset(seed=0)
+    assert "hydrodynamic_torque" not in env.step(np.zeros(6))[4]
+    with pytest.raises(errors.InputError):
+        make_vec(2, hydrodynamic_info="no")

@@ -154,6 +154,10 @@ impl BatchEnv {
         Ok(BatchEnv { needs_reset: vec![false; num_envs], envs, pool: Arc::new(pool), threads, was_reset: false })
     }
 
+    /// Compute the hydrodynamic torque of the info in every env (default true).
+    pub fn set_compute_hydrodynamics(&mut self, on: bool) {
+        self.envs.iter_mut().for_each(|e| e.compute_hydrodynamics = on);
+    }
     /// Number of envs.
     pub fn num_envs(&self) -> usize {
         self.envs.len()

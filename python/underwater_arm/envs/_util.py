@@ -57,6 +57,8 @@ def core_kwargs(model: ArmModel, **kw: Any) -> dict[str, Any]:
     """The keyword arguments of the Rust env: everything given, ``None`` dropped (the
     scenario default), except ``disturbance`` where ``None`` means no disturbance."""
     fs = frame_skip_from(model, kw.pop("frame_skip"), kw.pop("control_period"))
+    if not isinstance(kw.get("hydrodynamic_info", True), bool):
+        raise errors.InvalidParameterError(f"hydrodynamic_info = {kw['hydrodynamic_info']!r}: expected True or False")
     out = {k: v for k, v in kw.items() if v is not None and k != "disturbance"}
     out["disturbance"] = kw["disturbance"]
     if fs is not None:

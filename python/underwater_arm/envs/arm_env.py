@@ -112,6 +112,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
     | termination_cost | 1.0 | rad² per joint per remaining step on termination |
     | terminate_on_joint_limit | True | terminate when a joint leaves its limits |
     | max_episode_steps | None | extra cap on the episode's steps |
+    | hydrodynamic_info | True | compute info["hydrodynamic_torque"] (one more inverse-dynamics pass per simulator step, about 1–2 µs); False drops the key |
     | width, height | 480, 480 | frame size of rgb_array rendering, pixels |
 
     ``reset(options={"trajectory": FourierTrajectory})`` replaces the reference for that episode.
@@ -148,6 +149,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         termination_cost: float | None = None,
         terminate_on_joint_limit: bool | None = None,
         max_episode_steps: int | None = None,
+        hydrodynamic_info: bool = True,
         width: int = 480,
         height: int = 480,
     ) -> None:
@@ -161,6 +163,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
             preview_interval=preview_interval, tracking_weight=tracking_weight,
             effort_weight=effort_weight, termination_cost=termination_cost,
             terminate_on_joint_limit=terminate_on_joint_limit, max_episode_steps=max_episode_steps,
+            hydrodynamic_info=hydrodynamic_info,
         )
         EzPickle.__init__(self, render_mode, width=width, height=height, **kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

@@ -38,15 +38,25 @@ _INFO_KEYS = (
 
 
 class UnderwaterArmSB3VecEnv(VecEnv):
-    """A stable-baselines3 ``VecEnv`` over a Rust-batched :class:`UnderwaterArmVectorEnv`."""
+    """A stable-baselines3 ``VecEnv`` over a Rust-batched :class:`UnderwaterArmVectorEnv`.
 
-    def __init__(self, venv: UnderwaterArmVectorEnv) -> None:
+    ``info_keys``: which of the env's info entries to copy into each env's info dict
+    (default none: SB3 needs only "TimeLimit.truncated" and "terminal_observation", and 256
+    dicts of physics arrays per step would cost more than the physics); ``"all"`` for every key.
+    """
+
+    def __init__(self, venv: UnderwaterArmVectorEnv, info_keys: Sequence[str] | str = ()) -> None:
         venv = venv.unwrapped if hasattr(venv, "unwrapped") else venv
         if not isinstance(venv, UnderwaterArmVectorEnv):
             raise errors.InvalidParameterError(
                 f"venv = {venv!r}: expected an UnderwaterArmVectorEnv (gymnasium.make_vec(..., vectorization_mode='vector_entry_point'))"
             )
         self.venv = venv
+        keys = _INFO_KEYS if info_keys == "all" else tuple(info_keys)
+        unknown = set(keys) - set(_INFO_KEYS)
+        if unknown:
+            raise errors.InvalidParameterError(f"info_keys {sorted(unknown)!r}: expected keys among {_INFO_KEYS!r}")
+        self.info_keys = keys
         self.render_mode = None
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
         self._actions: np.ndarray | None = None
@@ -71,7 +81,7 @@ class UnderwaterArmSB3VecEnv(VecEnv):
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         self._actions = None
         dones = terminated | truncated
-        columns = [(k, info[k]) for k in _INFO_KEYS]
+        columns = [(k, info[k]) for k in self.info_keys if k in info]
         infos: list[dict[str, Any]] = []
         for i in range(self.num_envs):
             d = {k: (v[i] if v.ndim == 1 else v[i].copy()) for k, v in columns}
@@ -110,11 +120,14 @@ class UnderwaterArmSB3VecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
-def make_sb3_vec_env(env_id: str = "UnderwaterArm-v0", num_envs: int = 8, seed: int | None = None, **kwargs: Any) -> UnderwaterArmSB3VecEnv:
+def make_sb3_vec_env(
+    env_id: str = "UnderwaterArm-v0", num_envs: int = 8, seed: int | None = None,
+    info_keys: Sequence[str] | str = (), **kwargs: Any,
+) -> UnderwaterArmSB3VecEnv:
     """``gymnasium.make_vec(env_id, num_envs, vectorization_mode="vector_entry_point", **kwargs)``
     wrapped for stable-baselines3 (optionally seeded: env i gets seed + i)."""
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
-    out = UnderwaterArmSB3VecEnv(venv)
+    out = UnderwaterArmSB3VecEnv(venv, info_keys=info_keys)
     if seed is not None:
         out.seed(seed)
     return out

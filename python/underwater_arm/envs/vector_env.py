@@ -60,6 +60,7 @@ class UnderwaterArmVectorEnv(VectorEnv):
         termination_cost: float | None = None,
         terminate_on_joint_limit: bool | None = None,
         max_episode_steps: int | None = None,
+        hydrodynamic_info: bool = True,
     ) -> None:
         if render_mode is not None:
             raise errors.InvalidParameterError(
@@ -79,6 +80,7 @@ class UnderwaterArmVectorEnv(VectorEnv):
             preview=preview, preview_interval=preview_interval, tracking_weight=tracking_weight,
             effort_weight=effort_weight, termination_cost=termination_cost,
             terminate_on_joint_limit=terminate_on_joint_limit, max_episode_steps=max_episode_steps,
+            hydrodynamic_info=hydrodynamic_info,
         )
         kw = dict(self._kwargs)
         kw.pop("num_envs")

@@ -315,7 +315,8 @@ impl<'py> Kwargs<'py> {
     }
 }
 
-const KWARGS: [&str; 20] = [
+const KWARGS: [&str; 21] = [
+    "hydrodynamic_info",
     "frame_skip",
     "episode_duration",
     "max_episode_steps",
@@ -432,13 +433,24 @@ fn build<'py>(py: Python<'py>, model: &Arc<Model>, kwargs: Option<&Bound<'py, Py
     Ok((model.clone(), c))
 }
 
-fn info_dict<'py>(py: Python<'py>, i: &uwarm_envs::StepInfo) -> PyResult<Bound<'py, PyDict>> {
+/// `hydrodynamic_info` (default True): compute info["hydrodynamic_torque"] (one more
+/// inverse-dynamics pass per simulator step); False drops the key.
+fn hydro_flag(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<bool> {
+    match kwargs {
+        Some(d) => Ok(item::<bool>(d, "hydrodynamic_info", "True or False")?.unwrap_or(true)),
+        None => Ok(true),
+    }
+}
+
+fn info_dict<'py>(py: Python<'py>, i: &uwarm_envs::StepInfo, hydro: bool) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("tracking_error", PyArray1::from_slice(py, &i.tracking_error))?;
     d.set_item("tau", PyArray1::from_slice(py, &i.tau))?;
     d.set_item("disturbance_torque", PyArray1::from_slice(py, &i.disturbance_torque))?;
     d.set_item("friction_torque", PyArray1::from_slice(py, &i.friction_torque))?;
-    d.set_item("hydrodynamic_torque", PyArray1::from_slice(py, &i.hydrodynamic_torque))?;
+    if hydro {
+        d.set_item("hydrodynamic_torque", PyArray1::from_slice(py, &i.hydrodynamic_torque))?;
+    }
     d.set_item("reward_tracking", i.reward_tracking)?;
     d.set_item("reward_effort", i.reward_effort)?;
     Ok(d)
@@ -482,7 +494,8 @@ impl _Env {
     #[pyo3(signature = (model, **kwargs))]
     fn new(model: &Bound<'_, ArmModel>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let (m, c) = build(model.py(), &model.get().model, kwargs)?;
-        let env = Env::new(m, c).map_err(to_py)?;
+        let mut env = Env::new(m, c).map_err(to_py)?;
+        env.compute_hydrodynamics = hydro_flag(kwargs)?;
         let obs = vec![0.0; env.obs_dim()];
         Ok(_Env { env, obs })
     }
@@ -500,7 +513,7 @@ impl _Env {
         read_action(action, n, &mut a)?;
         let r = self.env.step(&a[..n], &mut self.obs).map_err(to_py)?;
         let obs = PyArray1::from_slice(py, &self.obs);
-        let info = info_dict(py, &self.env.info)?;
+        let info = info_dict(py, &self.env.info, self.env.compute_hydrodynamics)?;
         (obs, r.reward, r.terminated, r.truncated, info).into_pyobject(py)
     }
     /// Number of joints.
@@ -594,6 +607,7 @@ impl _Env {
 #[pyclass(module = "underwater_arm._core")]
 pub struct _BatchEnv {
     batch: BatchEnv,
+    hydro: bool,
 }
 
 #[pymethods]
@@ -602,8 +616,10 @@ impl _BatchEnv {
     #[pyo3(signature = (model, num_envs, num_threads = None, **kwargs))]
     fn new(model: &Bound<'_, ArmModel>, num_envs: usize, num_threads: Option<usize>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let (m, c) = build(model.py(), &model.get().model, kwargs)?;
-        let batch = BatchEnv::new(m, c, num_envs, num_threads).map_err(to_py)?;
-        Ok(_BatchEnv { batch })
+        let mut batch = BatchEnv::new(m, c, num_envs, num_threads).map_err(to_py)?;
+        let hydro = hydro_flag(kwargs)?;
+        batch.set_compute_hydrodynamics(hydro);
+        Ok(_BatchEnv { batch, hydro })
     }
     /// Reset every env (`seeds`: one int or None per env) and return obs (N × obs_dim).
     #[pyo3(signature = (seeds, trajectory = None))]
@@ -661,6 +677,9 @@ impl _BatchEnv {
             ("reward_tracking", rt.into_any()),
             ("reward_effort", re.into_any()),
         ] {
+            if k == "hydrodynamic_torque" && !self.hydro {
+                continue;
+            }
             info.set_item(k, v)?;
             info.set_item(format!("_{k}"), has.clone())?;
         }

@@ -1,0 +1,128 @@
+"""Speed of the UnderwaterArm environments against Gymnasium's MuJoCo Reacher-v5, in one run
+(issue #3 §8). Pre-generated actions for every env; best of ``--repeats`` timings.
+
+- single: ``gymnasium.make("UnderwaterArm-v0")`` vs ``gymnasium.make("Reacher-v5")`` steps/s
+  (target ≥ 3×);
+- batched: env-steps/s of the Rust-batched VectorEnv at N = 256 on all cores vs a
+  ``SyncVectorEnv`` of 8 Reacher-v5 (target ≥ 35×);
+- thread scaling of the batch from 1 to 2 threads (target ≥ 1.8×).
+
+Usage: ``python benchmarks/bench_env.py [--steps 20000] [--out benchmarks/results]``. Prints a
+table and writes ``bench_env.json`` and ``bench_env.md`` (atomically) into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import underwater_arm  # noqa: F401  (registers the ids)
+
+
+def _best(fn, repeats: int) -> float:
+    return min(fn() for _ in range(repeats))
+
+
+def single_steps_per_s(env_id: str, steps: int, repeats: int) -> float:
+    env = gym.make(env_id)
+    dim = env.action_space.shape[0]
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, dim)).astype(np.float32)
+    env.reset(seed=0)
+
+    def run() -> float:
+        env.reset(seed=0)
+        step = env.step
+        t = time.perf_counter()
+        for a in actions:
+            _, _, te, tr, _ = step(a)
+            if te or tr:
+                env.reset()
+        return time.perf_counter() - t
+
+    return steps / _best(run, repeats)
+
+
+def vector_steps_per_s(venv, steps: int, repeats: int) -> float:
+    shape = venv.action_space.shape
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps,) + shape).astype(np.float32)
+    venv.reset(seed=0)
+
+    def run() -> float:
+        venv.reset(seed=0)
+        step = venv.step
+        t = time.perf_counter()
+        for a in actions:
+            step(a)
+        return time.perf_counter() - t
+
+    return steps * shape[0] / _best(run, repeats)
+
+
+def batch(num_envs: int, threads: int | None):
+    return gym.make_vec("UnderwaterArm-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", num_threads=threads)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--steps", type=int, default=20_000, help="single-env steps per timing")
+    p.add_argument("--vector-steps", type=int, default=200, help="batched steps per timing")
+    p.add_argument("--num-envs", type=int, default=256)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    args = p.parse_args()
+
+    cores = os.cpu_count() or 1
+    r = {}
+    r["single_underwater_arm"] = single_steps_per_s("UnderwaterArm-v0", args.steps, args.repeats)
+    r["single_reacher_v5"] = single_steps_per_s("Reacher-v5", args.steps, args.repeats)
+    sync = gym.make_vec("Reacher-v5", num_envs=8, vectorization_mode="sync")
+    r["sync_vector_8_reacher_v5"] = vector_steps_per_s(sync, max(args.vector_steps, 200), args.repeats)
+    r["batched_all_cores"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
+    r["batched_1_thread"] = vector_steps_per_s(batch(args.num_envs, 1), args.vector_steps, args.repeats)
+    r["batched_2_threads"] = vector_steps_per_s(batch(args.num_envs, 2), args.vector_steps, args.repeats)
+
+    ratios = {
+        "single_vs_reacher": (r["single_underwater_arm"] / r["single_reacher_v5"], 3.0),
+        "batched_vs_sync8_reacher": (r["batched_all_cores"] / r["sync_vector_8_reacher_v5"], 35.0),
+        "thread_scaling_1_to_2": (r["batched_2_threads"] / r["batched_1_thread"], 1.8),
+    }
+    result = {
+        "machine": {"cores": cores, "platform": platform.platform(), "python": platform.python_version(),
+                    "gymnasium": gym.__version__, "underwater_arm": underwater_arm.__version__},
+        "settings": vars(args) | {"out": str(args.out)},
+        "steps_per_s": r,
+        "ratios": {k: {"value": v, "target": t, "met": v >= t} for k, (v, t) in ratios.items()},
+    }
+    lines = [
+        f"Machine: {cores} cores, {platform.platform()}, Python {platform.python_version()}, gymnasium {gym.__version__}",
+        "",
+        "| measurement | env-steps/s |",
+        "|---|---:|",
+    ]
+    lines += [f"| {k} | {v:,.0f} |" for k, v in r.items()]
+    lines += ["", "| ratio | measured | target | met |", "|---|---:|---:|---|"]
+    lines += [f"| {k} | {v:.2f}× | ≥ {t:g}× | {'yes' if v >= t else 'no'} |" for k, (v, t) in ratios.items()]
+    md = "\n".join(lines) + "\n"
+    print(md)
+    _write_atomic(args.out / "bench_env.json", json.dumps(result, indent=2) + "\n")
+    _write_atomic(args.out / "bench_env.md", md)
+
+
+if __name__ == "__main__":
+    main()
