@@ -175,7 +175,7 @@ impl Env {
         let noise = if noise.iter().all(|s| *s == 0.0) { vec![] } else { noise };
         let period = nominal.dt * config.frame_skip as f64;
         let from_duration = (config.episode_duration / period).round();
-        if !(from_duration >= 1.0 && from_duration < 1e12) {
+        if !(1.0..1e12).contains(&from_duration) {
             return Err(Error::InvalidParameter {
                 name: "episode_duration".into(),
                 value: config.episode_duration.to_string(),
@@ -347,8 +347,8 @@ impl Env {
         let n = self.dof();
         check_vec("action", action, n)?;
         check_len("obs", obs, self.obs_dim)?;
-        for i in 0..n {
-            self.tau_cmd[i] = action[i] * self.tau_max[i];
+        for ((t, a), m) in self.tau_cmd.iter_mut().zip(action).zip(&self.tau_max) {
+            *t = a * m;
         }
         self.info.clear();
         let mut done = 0usize;
@@ -402,11 +402,8 @@ impl Env {
         self.write_obs(obs, !finite);
         let cfg = &self.config;
         let w = &cfg.reward.tracking_weight;
-        let mut tracking = 0.0;
-        for i in 0..n {
-            let e = self.info.tracking_error[i];
-            tracking += w[i] * e * e;
-        }
+        let tracking: f64 = w.iter().zip(&self.info.tracking_error).map(|(w, e)| w * e * e).sum();
+        let mut tracking = tracking;
         let mut effort = 0.0;
         for a in action {
             let a = a.clamp(-1.0, 1.0);

@@ -332,8 +332,8 @@ fn frame_skip_holds_the_torque_and_averages_the_info() {
     let mut dsum = [0.0; 6];
     for _ in 0..5 {
         sim.step(&tau).unwrap();
-        for i in 0..6 {
-            dsum[i] += sim.last.disturbance[i];
+        for (s, d) in dsum.iter_mut().zip(&sim.last.disturbance) {
+            *s += d;
         }
     }
     env.step(&a, &mut obs).unwrap();
