@@ -381,6 +381,7 @@ def test_step_before_reset_and_after_the_end():
         {"model": 42},
     ],
 )
+@pytest.mark.filterwarnings("ignore:.*not in the possible render_modes")
 def test_bad_keyword_values_raise_input_errors(kwargs):
     with pytest.raises(errors.InputError):
         gym.make("UnderwaterArm-v0", **kwargs)

@@ -53,12 +53,18 @@ fn batched(threads: usize, n: usize, steps: usize) -> f64 {
     (n * steps) as f64 / t.elapsed().as_secs_f64()
 }
 
+fn best(f: impl Fn() -> f64, better_is_less: bool) -> f64 {
+    let v: Vec<f64> = (0..5).map(|_| f()).collect();
+    v.iter().copied().fold(if better_is_less { f64::INFINITY } else { 0.0 }, |a, b| if better_is_less { a.min(b) } else { a.max(b) })
+}
+
 fn main() {
-    println!("simulator step alone:                     {:.2} µs", sim_only(50_000));
-    println!("single step, with hydrodynamic breakdown: {:.2} µs", single(true, 50_000));
-    println!("single step, without:                     {:.2} µs", single(false, 50_000));
-    let one = batched(1, 256, 200);
-    let two = batched(2, 256, 200);
+    // Best of 5: the machine may be shared.
+    println!("simulator step alone:                     {:.2} µs", best(|| sim_only(20_000), true));
+    println!("single step, with hydrodynamic info:      {:.2} µs", best(|| single(true, 20_000), true));
+    println!("single step, without:                     {:.2} µs", best(|| single(false, 20_000), true));
+    let one = best(|| batched(1, 256, 100), false);
+    let two = best(|| batched(2, 256, 100), false);
     println!("batch 256, 1 thread: {one:.0} env-steps/s; 2 threads: {two:.0} ({:.2}×)", two / one);
 }
 

@@ -16,7 +16,7 @@ use rand_distr::{Distribution, StandardNormal};
 use std::sync::Arc;
 use uwarm_core::error::{check_len, check_vec};
 use uwarm_core::observation::{base_len, write_observation};
-use uwarm_core::{Error, FourierTrajectory, Model, Result, Simulator};
+use uwarm_core::{Effects, Error, FourierTrajectory, Model, Result, Simulator};
 
 /// XOR applied to an episode seed to seed its scenario stream (COMMON contract).
 pub const SCENARIO_STREAM_XOR: u64 = 0x9E37_79B9_7F4A_7C15;
@@ -125,8 +125,13 @@ pub struct Env {
     scratch: [Vec<f64>; 2],
     noise: Vec<f64>,
     obs_dim: usize,
-    /// Compute `hydrodynamic_torque` (one more inverse-dynamics pass per simulator step).
+    /// Compute `hydrodynamic_torque` (one more, dry, inverse-dynamics pass per simulator step).
     pub compute_hydrodynamics: bool,
+    /// The episode model without water and friction, and its workspace (for the hydrodynamic
+    /// torque as the difference of the wet and dry inverse dynamics).
+    dry: Arc<Model>,
+    dry_data: uwarm_core::Data,
+    wet_tau: Vec<f64>,
     /// The last step's info.
     pub info: StepInfo,
 }
@@ -187,7 +192,11 @@ impl Env {
         sim.set_disturbance(config.disturbance.clone())?;
         sim.set_temperature(config.temperature_schedule())?;
         let z = || vec![0.0; n];
+        let dry = Arc::new(nominal.with_effects(Effects::dry_frictionless()));
         Ok(Env {
+            dry_data: uwarm_core::Data::new(&dry),
+            dry,
+            wet_tau: z(),
             tau_max: nominal.torque_limits(),
             nominal,
             config: Arc::new(config),
@@ -308,9 +317,11 @@ impl Env {
                 let dc = nalgebra::Vector3::new(uniform(rng, w[0]), uniform(rng, w[1]), uniform(rng, w[2]));
                 m = m.with_current(c + dc);
             }
+            self.dry = Arc::new(m.with_effects(Effects::dry_frictionless()));
             self.sim.model = Arc::new(m);
         } else if !Arc::ptr_eq(&self.sim.model, &self.nominal) {
             self.sim.model = self.nominal.clone();
+            self.dry = Arc::new(self.nominal.with_effects(Effects::dry_frictionless()));
         }
         match (trajectory, &self.config.trajectory) {
             (Some(t), _) => self.trajectory = t.clone(),
@@ -365,10 +376,7 @@ impl Env {
                         self.info.friction_torque[i] += rec.friction[i];
                     }
                     if self.compute_hydrodynamics {
-                        let b = self.sim.last_breakdown();
-                        for i in 0..n {
-                            self.info.hydrodynamic_torque[i] += b.hydrodynamic(i);
-                        }
+                        self.add_hydrodynamic_torque()?;
                     }
                     if violated {
                         break;
@@ -423,6 +431,33 @@ impl Env {
             self.status = Status::Done;
         }
         Ok(StepResult { reward: self.info.reward_tracking + self.info.reward_effort, terminated, truncated })
+    }
+
+    /// Add the last simulator step's drag + added-mass + buoyancy torque (eqs. (18)–(24)) to
+    /// the info: the wet inverse dynamics without friction at (q_k, q̇_k, q̈), M(q_k) q̈ + n(q_k,
+    /// q̇_k), both left in the simulator's workspace by the semi-implicit step (MODEL.md §7),
+    /// minus the dry, frictionless inverse dynamics (rigid body, full weight, rotor). Equal to
+    /// `Simulator::last_breakdown().hydrodynamic(i)` to rounding, at a fraction of its cost.
+    fn add_hydrodynamic_torque(&mut self) -> Result<()> {
+        let e = self.sim.model.effects;
+        if !(e.drag || e.added_mass || e.buoyancy) || self.sim.model.water_density == 0.0 {
+            return Ok(()); // exactly zero, not a rounding-level difference
+        }
+        let n = self.dof();
+        let last = &self.sim.last;
+        let m = &self.sim.data.mass_matrix;
+        for i in 0..n {
+            let mut t = self.sim.data.tau[i];
+            for j in 0..n {
+                t += m[(i, j)] * last.qdd[j];
+            }
+            self.wet_tau[i] = t;
+        }
+        let dry = uwarm_core::rnea(&self.dry, &mut self.dry_data, &last.q_prev, &last.qd_prev, &last.qdd, last.temperature)?;
+        for i in 0..n {
+            self.info.hydrodynamic_torque[i] += self.wet_tau[i] - dry[i];
+        }
+        Ok(())
     }
 
     /// The observation at the simulator's time from the simulator's state (or the state before

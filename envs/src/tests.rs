@@ -438,3 +438,31 @@ fn reset_options_trajectory_lasts_one_episode() {
     let bad = uwarm_core::FourierTrajectory::new(vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], 1.0).unwrap();
     assert!(matches!(env.reset(Some(0), Some(&bad), &mut obs), Err(Error::SizeMismatch { .. })));
 }
+
+#[test]
+fn hydrodynamic_info_equals_the_simulator_breakdown() {
+    // The cheap wet-minus-dry difference against the core's separate-effects breakdown.
+    for cfg in [
+        ScenarioConfig::paper(),
+        ScenarioConfig {
+            randomization: DomainRandomization { mass: Some([0.7, 1.3]), current: Some([0.5, 0.5, 0.2]), ..Default::default() },
+            ..ScenarioConfig::paper_random()
+        },
+    ] {
+        let mut env = paper_env(cfg);
+        let mut obs = vec![0.0; 42];
+        env.reset(Some(4), None, &mut obs).unwrap();
+        let acts = actions(300, 6, 8);
+        let mut sim = env.simulator().clone();
+        for a in acts.chunks(6) {
+            env.step(a, &mut obs).unwrap();
+            sim.clone_from(env.simulator());
+            let b = sim.last_breakdown().clone();
+            for i in 0..6 {
+                let h = b.hydrodynamic(i);
+                assert!((env.info.hydrodynamic_torque[i] - h).abs() <= 1e-9 * (1.0 + h.abs()), "joint {i}: {} vs {h}", env.info.hydrodynamic_torque[i]);
+            }
+        }
+        assert!(env.info.hydrodynamic_torque.iter().take(3).all(|h| h.abs() > 0.1));
+    }
+}
