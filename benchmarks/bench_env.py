@@ -50,24 +50,32 @@ def single_steps_per_s(env_id: str, steps: int, repeats: int) -> float:
     return steps / _best(run, repeats)
 
 
-def vector_steps_per_s(venv, steps: int, repeats: int) -> float:
+def vector_steps_per_s(venv, steps: int, repeats: int, cpu: list | None = None) -> float:
+    """Best env-steps/s; appends the process CPU time per env-step of the best run to ``cpu``."""
     shape = venv.action_space.shape
     actions = np.random.default_rng(0).uniform(-1, 1, (steps,) + shape).astype(np.float32)
     venv.reset(seed=0)
+    runs = []
 
     def run() -> float:
         venv.reset(seed=0)
         step = venv.step
+        c = time.process_time()
         t = time.perf_counter()
         for a in actions:
             step(a)
-        return time.perf_counter() - t
+        wall = time.perf_counter() - t
+        runs.append((wall, time.process_time() - c))
+        return wall
 
-    return steps * shape[0] / _best(run, repeats)
+    best = _best(run, repeats)
+    if cpu is not None:
+        cpu.append(min(runs)[1] / (steps * shape[0]))
+    return steps * shape[0] / best
 
 
-def batch(num_envs: int, threads: int | None):
-    return gym.make_vec("UnderwaterArm-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", num_threads=threads)
+def batch(num_envs: int, threads: int | None, **kw):
+    return gym.make_vec("UnderwaterArm-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", num_threads=threads, **kw)
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -88,14 +96,22 @@ def main() -> None:
     args = p.parse_args()
 
     cores = os.cpu_count() or 1
+    load_before = os.getloadavg()
     r = {}
     r["single_underwater_arm"] = single_steps_per_s("UnderwaterArm-v0", args.steps, args.repeats)
     r["single_reacher_v5"] = single_steps_per_s("Reacher-v5", args.steps, args.repeats)
     sync = gym.make_vec("Reacher-v5", num_envs=8, vectorization_mode="sync")
     r["sync_vector_8_reacher_v5"] = vector_steps_per_s(sync, max(args.vector_steps, 200), args.repeats)
     r["batched_all_cores"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
-    r["batched_1_thread"] = vector_steps_per_s(batch(args.num_envs, 1), args.vector_steps, args.repeats)
-    r["batched_2_threads"] = vector_steps_per_s(batch(args.num_envs, 2), args.vector_steps, args.repeats)
+    r["batched_all_cores_no_hydrodynamic_info"] = vector_steps_per_s(
+        batch(args.num_envs, None, hydrodynamic_info=False), args.vector_steps, args.repeats)
+    cpu: list[float] = []
+    r["batched_1_thread"] = vector_steps_per_s(batch(args.num_envs, 1), args.vector_steps, args.repeats, cpu)
+    r["batched_2_threads"] = vector_steps_per_s(batch(args.num_envs, 2), args.vector_steps, args.repeats, cpu)
+    # On a machine shared with other jobs the wall-clock scaling measures the contention; the
+    # CPU time per env-step shows the parallel overhead: 2 × cpu(1) / cpu(2) is the scaling an
+    # otherwise idle machine would give, if the work is balanced.
+    cpu_scaling = 2.0 * cpu[0] / cpu[1]
 
     ratios = {
         "single_vs_reacher": (r["single_underwater_arm"] / r["single_reacher_v5"], 3.0),
@@ -106,6 +122,9 @@ def main() -> None:
         "machine": {"cores": cores, "platform": platform.platform(), "python": platform.python_version(),
                     "gymnasium": gym.__version__, "underwater_arm": underwater_arm.__version__},
         "settings": vars(args) | {"out": str(args.out)},
+        "load_average_before_after": [load_before, os.getloadavg()],
+        "cpu_us_per_env_step_1_and_2_threads": [c * 1e6 for c in cpu],
+        "thread_scaling_cpu_time_estimate": cpu_scaling,
         "steps_per_s": r,
         "ratios": {k: {"value": v, "target": t, "met": v >= t} for k, (v, t) in ratios.items()},
     }
@@ -118,6 +137,12 @@ def main() -> None:
     lines += [f"| {k} | {v:,.0f} |" for k, v in r.items()]
     lines += ["", "| ratio | measured | target | met |", "|---|---:|---:|---|"]
     lines += [f"| {k} | {v:.2f}× | ≥ {t:g}× | {'yes' if v >= t else 'no'} |" for k, (v, t) in ratios.items()]
+    lines += [
+        "",
+        f"Load average before/after (1, 5, 15 min): {load_before} / {os.getloadavg()}",
+        f"CPU time per env-step, 1 / 2 threads: {cpu[0] * 1e6:.2f} / {cpu[1] * 1e6:.2f} µs; "
+        f"thread scaling estimated from CPU time (idle machine): {cpu_scaling:.2f}×",
+    ]
     md = "\n".join(lines) + "\n"
     print(md)
     _write_atomic(args.out / "bench_env.json", json.dumps(result, indent=2) + "\n")
