@@ -193,6 +193,8 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        if isinstance(seed, np.integer):
+            seed = int(seed)
         super().reset(seed=seed)
         trajectory = reset_trajectory(options)
         if seed is None and not self._seeded:

@@ -107,6 +107,8 @@ class UnderwaterArmVectorEnv(VectorEnv):
         """Reset every env. ``seed``: an int (env i gets seed + i), a list of one int or None
         per env, or None. ``options={"trajectory": FourierTrajectory}`` for all envs."""
         trajectory = reset_trajectory(options)
+        if isinstance(seed, np.integer):
+            seed = int(seed)
         for s in seed if isinstance(seed, (list, tuple)) else [seed]:
             if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0):
                 raise errors.InvalidParameterError(f"seed = {s!r}: expected a non-negative integer or None")
