@@ -116,6 +116,8 @@ def main() -> None:
     ratios = {
         "single_vs_reacher": (r["single_underwater_arm"] / r["single_reacher_v5"], 3.0),
         "batched_vs_sync8_reacher": (r["batched_all_cores"] / r["sync_vector_8_reacher_v5"], 35.0),
+        "batched_no_hydrodynamic_info_vs_sync8_reacher": (
+            r["batched_all_cores_no_hydrodynamic_info"] / r["sync_vector_8_reacher_v5"], 35.0),
         "thread_scaling_1_to_2": (r["batched_2_threads"] / r["batched_1_thread"], 1.8),
     }
     result = {
