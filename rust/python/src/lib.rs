@@ -3,6 +3,7 @@
 
 mod control;
 mod convert;
+mod env;
 mod errors;
 
 use convert::{read_into, vec_n, Buf};
@@ -760,5 +761,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<FourierTrajectory>()?;
     control::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    env::register(m)?;
     Ok(())
 }
