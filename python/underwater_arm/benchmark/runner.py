@@ -249,9 +249,10 @@ def build_result(policy_name: str, suite: Suite, records: list[dict], *, full_su
 
 
 def write_result(result: dict, traces: dict[str, np.ndarray], out: "str | Path", *, plots: bool = True,
-                 dt: float = 1e-3) -> Path:
+                 dt: float = 1e-3) -> dict:
     """Write ``result`` as ``<out>/<policy>_<version>_<suite>.json`` (atomically) and its
-    tracking-error plot ``….png`` beside it; returns the JSON path."""
+    tracking-error plot ``….png`` beside it; returns the result with ``plots`` (PNG names) and
+    ``result_file`` (the JSON path) set."""
     out = Path(out)
     stem = _results.safe_name(f"{result['policy']['name']}_{result['suite']['version']}_{result['suite']['name']}")
     result = dict(result)
@@ -265,7 +266,8 @@ def write_result(result: dict, traces: dict[str, np.ndarray], out: "str | Path",
                                    f"{result['policy']['name']} on {result['suite']['key']}: tracking error "
                                    f"(score {result['score']:.3f} mrad)", dt * TRACE_STRIDE)
             result["plots"] = [png.name]
-    return _results.atomic_write_json(out / f"{stem}.json", result)
+    path = _results.atomic_write_json(out / f"{stem}.json", result)
+    return dict(result, result_file=str(path))
 
 
 def run_suite(policy, suite: "str | Suite" = "v1/paper", *, episodes: int | list[str] | None = None,
@@ -289,8 +291,7 @@ def run_suite(policy, suite: "str | Suite" = "v1/paper", *, episodes: int | list
     result = build_result(str(name), sel, records, full_suite_size=len(full.episodes), policy_info=policy_info,
                           wall_time=wall, batched=used_batch, started_at=started)
     if out is not None:
-        path = write_result(result, traces, out, plots=plots)
-        result = dict(result, result_file=str(path))
+        result = write_result(result, traces, out, plots=plots)
     return result
 
 

@@ -1,0 +1,165 @@
+"""The ``uwarm`` command line: argument errors, suites, leaderboard rebuild, model sidecars,
+leaderboard entries from results, and (after the merge) a scored run of the real policies."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from underwater_arm import cli
+from underwater_arm import benchmark as bm
+from underwater_arm.benchmark import leaderboard as LB
+from underwater_arm.benchmark import loading
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_benchmark import ConstantPolicy, linear_make_env, small_suite  # noqa: E402
+
+
+def run_cli(args, capsys):
+    try:
+        rc = cli.main(args)
+    except SystemExit as exc:
+        rc = exc.code
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+@pytest.mark.parametrize("args, message", [
+    (["evaluate", "--policy", "foo"], "expected one of pid, rbf-smc, rbf-smc-model or a PATH.zip"),
+    (["evaluate", "--policy", "pid", "--suite", "v9/nope"], "unknown suite 'v9/nope'"),
+    (["evaluate", "--policy", "pid", "--episodes", "0"], "expected a positive integer, got 0"),
+    (["evaluate", "--policy", "pid", "--episodes", "three"], "expected a positive integer, got 'three'"),
+    (["evaluate", "--policy", "/nonexistent/model.zip"], "no such model file"),
+    (["evaluate"], "--policy"),
+    ([], "COMMAND"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_arguments_give_clear_errors_and_exit_2(args, message, capsys):
+    rc, out, err = run_cli(args, capsys)
+    assert rc == 2
+    assert message in err
+
+
+def test_suites_lists_every_suite_and_the_reserved_range(capsys):
+    rc, out, _ = run_cli(["suites"], capsys)
+    assert rc == 0
+    for key in ("v1/paper", "v1/randomized", "v1/current"):
+        assert key in out
+    assert "900000000" in out
+
+
+def test_console_script_is_installed():
+    exe = shutil.which("uwarm")
+    if exe is None:
+        pytest.skip("uwarm not on PATH (package not installed with its scripts)")
+    p = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "evaluate" in p.stdout and "leaderboard" in p.stdout
+
+
+def _entry(name, score):
+    return {"format": "uwarm-leaderboard-entry/1", "name": name, "policy": {"kind": "classical", "spec": "pid"},
+            "results": {"v1/paper": {"score": score, "rms_error": 0.001, "max_error": 0.01, "cvar_rms_error": 0.001,
+                                     "rms_torque": 10.0, "chattering_index": [1.0] * 6, "saturation_fraction": 0.0,
+                                     "failures": 0, "episodes": 10, "complete": True, "package_version": "0.1.0"}}}
+
+
+def test_leaderboard_command_rebuilds_and_reports_a_bad_field(tmp_path, capsys):
+    (tmp_path / "entries").mkdir()
+    (tmp_path / "entries" / "a.json").write_text(json.dumps(_entry("A", 2.0)))
+    (tmp_path / "entries" / "b.json").write_text(json.dumps(_entry("B", 1.0)))
+    rc, out, err = run_cli(["leaderboard", "--dir", str(tmp_path)], capsys)
+    assert rc == 0, err
+    md = (tmp_path / "README.md").read_text()
+    assert md.index("| 1 | B |") < md.index("| 2 | A |")
+    assert (tmp_path / "index.html").exists() and (tmp_path / "schema.json").exists()
+    bad = _entry("C", 1.0)
+    bad["results"]["v1/paper"]["failures"] = -3
+    (tmp_path / "entries" / "c.json").write_text(json.dumps(bad))
+    rc, out, err = run_cli(["leaderboard", "--dir", str(tmp_path)], capsys)
+    assert rc == 1
+    assert "entries/c.json: field 'results/v1/paper/failures'" in err
+
+
+def test_leaderboard_command_without_entries_dir(tmp_path, capsys):
+    rc, _, err = run_cli(["leaderboard", "--dir", str(tmp_path / "missing")], capsys)
+    assert rc == 1 and "entries is not a directory" in err
+
+
+def test_model_sidecar_is_required_and_checked(tmp_path, capsys):
+    model = tmp_path / "agent.zip"
+    model.write_bytes(b"PK\x05\x06" + b"\0" * 18)
+    rc, _, err = run_cli(["evaluate", "--policy", str(model)], capsys)
+    assert rc == 2 and "no metadata sidecar" in err and "agent.json" in err
+    (tmp_path / "agent.json").write_text(json.dumps({"algorithm": "pickle.loads"}))
+    with pytest.raises(loading.PolicySpecError, match="field 'algorithm' must be one of"):
+        loading.read_sidecar(model)
+    (tmp_path / "agent.json").write_text(json.dumps({"algorithm": "SAC", "residual": {"base": "pid", "bound": 5}}))
+    with pytest.raises(loading.PolicySpecError, match="residual/bound"):
+        loading.read_sidecar(model)
+    (tmp_path / "agent.json").write_text(json.dumps({"algorithm": "SAC", "residual": {"base": "rbf-smc-model", "bound": 0.2}}))
+    assert loading.read_sidecar(model)["algorithm"] == "SAC"
+
+
+def test_entry_from_a_result_is_valid_and_merges_suites(tmp_path):
+    res_dir, board = tmp_path / "results", tmp_path / "leaderboard"
+    (board / "entries").mkdir(parents=True)
+    r1 = bm.run_suite(ConstantPolicy(np.full(6, 0.1)), small_suite(3, 30), out=res_dir, name="Const",
+                      progress=False, make_env=linear_make_env(30))
+    info = {"spec": "pid", "kind": "classical"}
+    path = cli._add_to_leaderboard(r1, info, board)
+    e = json.loads(path.read_text())
+    assert LB.validate_entry(e) == []
+    assert e["results"]["v1/paper"]["score"] == r1["score"]
+    assert (board / e["results"]["v1/paper"]["plot"]).is_file()
+    assert (board / e["results"]["v1/paper"]["result_file"]).is_file()
+    # a second suite result merges into the same entry
+    r2 = dict(r1, suite=dict(r1["suite"], key="v1/current", name="current"))
+    cli._add_to_leaderboard(r2, info, board)
+    e = json.loads(path.read_text())
+    assert sorted(e["results"]) == ["v1/current", "v1/paper"]
+    out = LB.build(board)
+    assert "Const" in out["readme"].read_text()
+
+
+# ---------------------------------------------------------------- after the merge: real policies
+
+def _policies_or_skip():
+    try:
+        import gymnasium as gym
+
+        gym.spec("UnderwaterArm-v0")
+        from underwater_arm import policies  # noqa: F401
+    except Exception as exc:
+        pytest.skip(f"UnderwaterArm-v0 or underwater_arm.policies missing: {exc}")
+
+
+def test_benchmark_command_scores_p1_p2_p3_and_says_where_results_are(tmp_path, capsys):
+    _policies_or_skip()
+    rc, out, err = run_cli(["benchmark", "--out", str(tmp_path), "--episodes", "1", "--quiet"], capsys)
+    assert rc == 0, err
+    results = {p.name: json.loads(p.read_text()) for p in tmp_path.glob("*.json")}
+    assert len(results) == 3 and len(list(tmp_path.glob("*.png"))) == 3
+    assert str(tmp_path.resolve()) in out
+    score = {r["policy"]["spec"]: r["score"] for r in results.values()}
+    # MODEL.md §11 / issue 4: P3 < P2 < P1 on the paper scenario
+    assert score["rbf-smc-model"] < score["rbf-smc"] < score["pid"]
+    for r in results.values():
+        assert r["run"]["package_version"] and r["run"]["machine"]["cpu_count"]
+        assert r["suite"]["key"] == "v1/paper" and r["seeds"] == [900_000_000]
+
+
+def test_evaluate_command_writes_result_and_entry(tmp_path, capsys):
+    _policies_or_skip()
+    board = tmp_path / "lb"
+    (board / "entries").mkdir(parents=True)
+    rc, out, err = run_cli(["evaluate", "--policy", "pid", "--suite", "v1/paper", "--episodes", "1", "--out",
+                            str(tmp_path / "res"), "--entry", "--leaderboard", str(board), "--quiet"], capsys)
+    assert rc == 0, err
+    assert len(list((tmp_path / "res").glob("*.json"))) == 1
+    assert len(LB.load_entries(board)) == 1
