@@ -423,3 +423,49 @@ def test_real_env_evaluate_agrees_with_run_suite_on_the_paper_scenario():
     if isinstance(first, dict) and "rms_error" in first:
         assert first["rms_error"] == pytest.approx(mine["episodes"][0]["rms_error"], rel=1e-9)
         assert first["max_error"] == pytest.approx(mine["episodes"][0]["max_error"], rel=1e-9)
+
+
+# ---------------------------------------------------------------- Ray scale-out
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray", reason="ray is in the test extra: pip install '.[test]'")
+    import ray.cloudpickle
+
+    import sys
+
+    # the test doubles of this module travel to the workers by value
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_results_are_identical_to_the_local_run(local_ray):
+    from underwater_arm.benchmark.distributed import run_many
+
+    pols = [ConstantPolicy(np.full(6, 0.3)), ConstantPolicy(np.array([1.0, -1, 0.5, 0, 0, 0.2]))]
+    names = ["c03", "mixed"]
+    make = linear_make_env(200)
+    remote = run_many(pols, ["v1/paper", "v1/current"], episodes=3, episodes_per_task=2, names=names,
+                      make_env=make, progress=False)
+    assert len(remote) == 4
+    i = 0
+    for pol, name in zip(pols, names):
+        for key in ("v1/paper", "v1/current"):
+            local = bm.run_suite(pol, key, episodes=3, name=name, make_env=make, progress=False)
+            assert remote[i]["run"]["executor"].startswith("ray")
+            assert bm.comparable(remote[i]) == bm.comparable(local)
+            i += 1
+
+
+def test_ray_real_env_pid_identical_to_local(local_ray, tmp_path):
+    policies = _real_env_or_skip()
+    from underwater_arm.benchmark.distributed import run_many
+
+    (remote,) = run_many(["pid"], ["v1/paper"], episodes=2, episodes_per_task=1, names=["pid"],
+                         policy_infos=[{"spec": "pid"}], progress=False, out=tmp_path)
+    local = bm.run_suite(policies.PID.paper(), "v1/paper", episodes=2, name="pid", policy_info={"spec": "pid"},
+                         progress=False)
+    assert bm.comparable(remote) == bm.comparable(local)
+    assert (tmp_path / "pid_v1_paper.json").exists()
