@@ -469,3 +469,66 @@ def test_ray_real_env_pid_identical_to_local(local_ray, tmp_path):
                          progress=False)
     assert bm.comparable(remote) == bm.comparable(local)
     assert (tmp_path / "pid_v1_paper.json").exists()
+
+
+# ---------------------------------------------------------------- residual action
+
+def test_residual_combine_closed_form():
+    from underwater_arm.benchmark.residual import combine
+
+    base = np.array([0.5, -0.95, 0.0, 1.0, -1.0, 0.2])
+    r = np.array([1.0, -1.0, 0.5, 1.0, 3.0, -7.0])         # the last two are clipped to ±1 first
+    np.testing.assert_allclose(combine(base, r, 0.1), [0.6, -1.0, 0.05, 1.0, -0.9, 0.1], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(combine(np.stack([base, base]), np.zeros((2, 6)), 0.1), np.stack([base, base]))
+
+
+def test_residual_wrapper_sends_base_plus_bounded_correction():
+    import gymnasium as gym
+
+    from underwater_arm.benchmark.residual import ResidualActionWrapper, ResidualPolicy
+
+    class Recorder(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (42,), np.float64)
+        action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+
+        def reset(self, seed=None, options=None):
+            super().reset(seed=seed)
+            self.k, self.sent = 0, []
+            return np.full(42, 0.0), {}
+
+        def step(self, a):
+            self.sent.append(np.array(a))
+            self.k += 1
+            return np.full(42, float(self.k)), 0.0, False, False, {}
+
+    class Base:
+        """a_base = 0.01 · obs[0] on every joint (depends on the observation it gets)."""
+        resets = 0
+
+        def reset(self):
+            Base.resets += 1
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            obs = np.asarray(obs)
+            return np.repeat(0.01 * obs[..., :1], 6, axis=-1), state
+
+    env = ResidualActionWrapper(Recorder(), Base(), bound=0.2)
+    env.reset(seed=0)
+    r = np.array([1, -1, 0, 0.5, -0.5, 0.25], dtype=np.float32)
+    for _ in range(3):
+        env.step(r)
+    sent = np.array(env.unwrapped.sent)
+    expected = np.array([[0.01 * k + 0.2 * x for x in r.astype(np.float64)] for k in range(3)])
+    np.testing.assert_allclose(sent, expected, rtol=0, atol=1e-15)
+    assert Base.resets == 1 and env.action_space.shape == (6,)
+    with pytest.raises(ValueError, match="bound"):
+        ResidualActionWrapper(Recorder(), Base(), bound=0.0)
+
+    class Agent:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.broadcast_to(r, np.asarray(obs).shape[:-1] + (6,)), None
+
+    pol = ResidualPolicy(Base(), Agent(), bound=0.2)
+    obs = np.stack([np.full(42, 0.0), np.full(42, 1.0), np.full(42, 2.0)])
+    a, _ = pol.predict(obs)
+    np.testing.assert_allclose(a, expected, rtol=0, atol=1e-15)

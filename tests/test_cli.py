@@ -163,3 +163,79 @@ def test_evaluate_command_writes_result_and_entry(tmp_path, capsys):
     assert rc == 0, err
     assert len(list((tmp_path / "res").glob("*.json"))) == 1
     assert len(LB.load_entries(board)) == 1
+
+
+# ---------------------------------------------------------------- baselines/rl/train.py (non-env parts)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _train_module():
+    import importlib.util
+
+    p = REPO / "baselines" / "rl" / "train.py"
+    if not p.exists():
+        pytest.skip("not run from a source checkout")
+    spec = importlib.util.spec_from_file_location("uwarm_train", p)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("name", ["ppo", "sac", "td3", "residual_sac"])
+def test_shipped_training_configs_are_valid_and_use_training_seeds(name):
+    T = _train_module()
+    cfg = T.load_config(REPO / "baselines" / "rl" / "configs" / f"{name}.toml")
+    assert cfg["algorithm"] in ("PPO", "SAC", "TD3")
+    assert not bm.is_reserved_seed(cfg["train"]["seed"])
+    assert cfg["train"]["total_timesteps"] > 0
+    if name == "residual_sac":
+        assert cfg["residual"]["base"] == "rbf-smc-model" and 0 < cfg["residual"]["bound"] <= 1
+
+
+@pytest.mark.parametrize("text, message", [
+    ('name="x"\nalgorithm="DQN"\n[env]\nid="E"\n[train]\ntotal_timesteps=1\n[hyperparameters]\npolicy="MlpPolicy"',
+     "field 'algorithm'"),
+    ('name="x"\nalgorithm="SAC"\n[env]\nid="E"\n[train]\ntotal_timesteps=1\nseed=900000005\n[hyperparameters]\npolicy="MlpPolicy"',
+     "field 'train.seed'"),
+    ('name="x"\nalgorithm="SAC"\n[env]\nid="E"\n[train]\ntotal_timesteps=0\n[hyperparameters]\npolicy="MlpPolicy"',
+     "field 'train.total_timesteps'"),
+    ('name="x"\nalgorithm="PPO"\n[env]\nid="E"\n[residual]\nbase="rbf-smc-model"\nbound=0.1\n[train]\ntotal_timesteps=5\n'
+     '[hyperparameters]\npolicy="MlpPolicy"', "residual agent must use SAC or TD3"),
+    ('name="x"\nalgorithm="SAC"\n[env]\nid="E"\n[train]\ntotal_timesteps=5\nlr=1\n[hyperparameters]\npolicy="MlpPolicy"',
+     "unknown field(s) train."),
+    ('name = [', "not valid TOML"),
+])
+def test_bad_training_config_names_the_field(tmp_path, text, message):
+    T = _train_module()
+    p = tmp_path / "c.toml"
+    p.write_text(text)
+    with pytest.raises(T.ConfigError, match=message.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")):
+        T.load_config(p)
+
+
+def test_train_save_writes_a_small_model_and_sidecar_that_uwarm_loads(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    T = _train_module()
+    cfg = T.load_config(REPO / "baselines" / "rl" / "configs" / "sac.toml")
+    cfg["hyperparameters"].update(buffer_size=1000, learning_starts=50, batch_size=32)
+    env = gym.make("Pendulum-v1")      # a stand-in with Box spaces: the arm env is merged later
+    model = T.build_model(cfg, env, seed=3)
+    model.learn(total_timesteps=120, callback=T.progress_callback(120))
+    zpath, jpath = T.save(model, cfg, tmp_path, "sac_test", wall_time_s=1.5, seed=3)
+    assert zpath.stat().st_size < 1_000_000
+    meta = json.loads(jpath.read_text())
+    assert meta["training_budget"]["env_steps"] == 120 and meta["training_budget"]["wall_time_s"] == 1.5
+    assert meta["training_budget"]["machine"]["cpu_count"] >= 1 and meta["training_budget"]["seeds"] == [3]
+    assert meta["model_bytes"] == zpath.stat().st_size
+    pol, info = loading.load_policy(str(zpath))
+    assert info["algorithm"] == "SAC" and info["kind"] == "rl" and info["training_budget"]["env_steps"] == 120
+    obs, _ = env.reset(seed=0)
+    a1, _ = pol.predict(obs, deterministic=True)
+    a2, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    # batched observations work too (the runner batches SB3 models)
+    ab, _ = pol.predict(np.stack([obs, obs]), deterministic=True)
+    assert ab.shape == (2, 1)
