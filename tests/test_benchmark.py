@@ -532,3 +532,31 @@ def test_residual_wrapper_sends_base_plus_bounded_correction():
     obs = np.stack([np.full(42, 0.0), np.full(42, 1.0), np.full(42, 2.0)])
     a, _ = pol.predict(obs)
     np.testing.assert_allclose(a, expected, rtol=0, atol=1e-15)
+
+
+def test_runner_treats_non_finite_info_as_a_failure_of_that_episode():
+    class NanEnv(LinearEnv):
+        def step(self, a):
+            obs, r, term, trunc, info = super().step(a)
+            if self.k >= 7:
+                info = dict(info, tracking_error=np.full(6, np.nan))
+            return obs, r, term, trunc, info
+
+    def make(env_id, kwargs, num_envs):
+        return NanEnv(steps=20)
+
+    res = bm.run_suite(lambda obs: np.zeros(6), small_suite(1, 20), progress=False, make_env=make)
+    ep = res["episodes"][0]
+    assert ep["terminated"] and ep["steps"] == 6 and "non-finite" in ep["error"]
+    assert res["aggregate"]["failures"] == 1
+
+
+def test_runner_falls_back_to_single_envs_when_the_batched_env_fails():
+    def make(env_id, kwargs, num_envs):
+        if num_envs is not None:
+            raise RuntimeError("no batched env here")
+        return LinearEnv(steps=15)
+
+    with pytest.warns(RuntimeWarning, match="no batched env here"):
+        res = bm.run_suite(ConstantPolicy(np.zeros(6)), small_suite(3, 15), progress=True, make_env=make)
+    assert [e["steps"] for e in res["episodes"]] == [15, 15, 15]

@@ -18,6 +18,7 @@ computes the metrics of :mod:`.metrics` from the per-step ``info["tracking_error
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -84,7 +85,15 @@ def _reduce_trace(x: np.ndarray) -> np.ndarray:
     return np.take_along_axis(w, idx, axis=1)[:, 0, :]
 
 
-def _episode_record(ep: Episode, errors: list, taus: list, tau_max, terminated, truncated, error_msg=None):
+def _episode_record(ep: Episode, errors, taus, tau_max, terminated, truncated, error_msg=None):
+    errors = np.asarray(errors, dtype=float).reshape(-1, len(tau_max))
+    taus = np.asarray(taus, dtype=float).reshape(-1, len(tau_max))
+    bad = ~(np.isfinite(errors).all(axis=1) & np.isfinite(taus).all(axis=1))
+    if bad.any():
+        # a NaN/inf in info is a divergence: score the steps before it, as a failure
+        k = int(np.argmax(bad))
+        errors, taus = errors[:k], taus[:k]
+        error_msg = error_msg or f"non-finite tracking error or torque in info at step {k + 1}"
     if len(errors) == 0:
         n = len(tau_max)
         m = {"steps": 0, "terminated": True, "truncated": False, "rms_error": _metrics.FAILURE_ERROR,
@@ -113,6 +122,7 @@ def _run_single(adapter, ep: Episode, env_id, make_env, bar):
     errors, taus = [], []
     terminated = truncated = False
     msg = None
+    shown = 0
     try:
         adapter.reset()
         obs, _ = env.reset(seed=ep.seed)
@@ -125,6 +135,7 @@ def _run_single(adapter, ep: Episode, env_id, make_env, bar):
             taus.append(np.array(info["tau"], dtype=float))
             if bar is not None and (k + 1) % 100 == 0:
                 bar.update(100)
+                shown += 100
             if terminated or truncated:
                 break
     except Exception as exc:  # a policy or env error is this episode's failure, not the run's
@@ -132,21 +143,22 @@ def _run_single(adapter, ep: Episode, env_id, make_env, bar):
     finally:
         env.close()
     if bar is not None:
-        bar.update(len(errors) % 100 + (ep.steps - len(errors)))
+        bar.update(ep.steps - shown)
     return _episode_record(ep, errors, taus, tau_max, bool(terminated), bool(truncated), msg)
 
 
 def _run_batch(adapter, eps: Sequence[Episode], env_id, make_env, bar):
     kwargs = env_kwargs(eps[0])
     tau_max = eps[0].make_model().torque_limits
-    n_env = len(eps)
-    steps = eps[0].steps
+    n_env, steps, dof = len(eps), eps[0].steps, len(tau_max)
     env = make_env(env_id, kwargs, n_env)
-    errs = [[] for _ in eps]
-    taus = [[] for _ in eps]
+    errs = np.zeros((steps, n_env, dof))
+    taus = np.zeros((steps, n_env, dof))
+    length = np.full(n_env, steps)          # steps each episode ran
     done = np.zeros(n_env, bool)
     term = np.zeros(n_env, bool)
     trunc = np.zeros(n_env, bool)
+    shown = 0
     try:
         adapter.reset()
         obs, _ = env.reset(seed=[ep.seed for ep in eps])
@@ -155,24 +167,24 @@ def _run_batch(adapter, eps: Sequence[Episode], env_id, make_env, bar):
             action = adapter.act(obs, start)
             start = np.zeros(n_env, bool)
             obs, _, t_, tr_, info = env.step(action)
-            e = np.asarray(info["tracking_error"], dtype=float)
-            tq = np.asarray(info["tau"], dtype=float)
-            live = np.flatnonzero(~done)
-            for i in live:
-                errs[i].append(e[i].copy())
-                taus[i].append(tq[i].copy())
-            term[live] = np.asarray(t_)[live]
-            trunc[live] = np.asarray(tr_)[live]
-            done |= np.asarray(t_, bool) | np.asarray(tr_, bool)
+            # rows of episodes already over hold autoreset data: never read (length[i] ≤ k)
+            errs[k] = info["tracking_error"]
+            taus[k] = info["tau"]
+            t_, tr_ = np.asarray(t_, bool), np.asarray(tr_, bool)
+            ended = ~done & (t_ | tr_)
+            length[ended] = k + 1
+            term[ended], trunc[ended] = t_[ended], tr_[ended]
+            done |= ended
             if bar is not None and (k + 1) % 100 == 0:
                 bar.update(100 * n_env)
+                shown += 100 * n_env
             if done.all():
                 break
     finally:
         env.close()
     if bar is not None:
-        bar.update(sum(steps - len(x) for x in errs) + (len(errs[0]) % 100) * n_env)
-    return [_episode_record(ep, errs[i], taus[i], tau_max, bool(term[i]), bool(trunc[i]))
+        bar.update(steps * n_env - shown)
+    return [_episode_record(ep, errs[:length[i], i], taus[:length[i], i], tau_max, bool(term[i]), bool(trunc[i]))
             for i, ep in enumerate(eps)]
 
 
@@ -209,12 +221,17 @@ def run_episodes(policy, suite: Suite, *, batched: bool | None = None, progress:
     try:
         for g in _groups(suite.episodes, batched):
             if len(g) > 1:
+                n0 = bar.n if bar is not None else 0
                 try:
                     out = _run_batch(adapter, g, suite.env_id, make_env, bar)
-                except Exception:
+                except Exception as exc:
                     # An env or policy error in a batch: score its episodes one by one, so
                     # that only the failing episode counts as a failure.
+                    warnings.warn(f"batched run of {len(g)} episodes failed ({type(exc).__name__}: {exc}); "
+                                  "running them one at a time", RuntimeWarning, stacklevel=2)
                     out = [_run_single(adapter, e, suite.env_id, make_env, None) for e in g]
+                    if bar is not None:
+                        bar.update(n0 + sum(e.steps for e in g) - bar.n)
             else:
                 out = [_run_single(adapter, g[0], suite.env_id, make_env, bar)]
             for rec, tr in out:
