@@ -239,3 +239,61 @@ def test_train_save_writes_a_small_model_and_sidecar_that_uwarm_loads(tmp_path):
     # batched observations work too (the runner batches SB3 models)
     ab, _ = pol.predict(np.stack([obs, obs]), deterministic=True)
     assert ab.shape == (2, 1)
+
+
+def test_train_main_end_to_end_on_a_stand_in_env(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    T = _train_module()
+    cfg = tmp_path / "ppo_pendulum.toml"
+    cfg.write_text('name = "PPO stand-in"\nalgorithm = "PPO"\n[env]\nid = "Pendulum-v1"\nkwargs = {}\n'
+                   '[train]\ntotal_timesteps = 128\nseed = 5\n[hyperparameters]\npolicy = "MlpPolicy"\n'
+                   'n_steps = 64\nbatch_size = 32\nn_epochs = 1\npolicy_kwargs = { net_arch = [16, 16] }\n')
+    assert T.main(["--config", str(cfg), "--out", str(tmp_path / "m"), "--no-progress"]) == 0
+    meta = json.loads((tmp_path / "m" / "ppo_pendulum.json").read_text())
+    assert meta["algorithm"] == "PPO" and meta["training_budget"]["env_steps"] == 128
+    assert meta["residual"] is None and meta["train"]["seed"] == 5
+    info = loading.describe_policy(str(tmp_path / "m" / "ppo_pendulum.zip"))
+    assert info == {"spec": str(tmp_path / "m" / "ppo_pendulum.zip"), "label": "PPO stand-in", "kind": "rl",
+                    "algorithm": "PPO", "training_budget": meta["training_budget"]}
+    # a reserved seed or an unregistered env id is refused with exit code 2
+    assert T.main(["--config", str(cfg), "--seed", "900000001", "--out", str(tmp_path / "m2")]) == 2
+    assert "evaluation range" in capsys.readouterr().err
+    cfg.write_text(cfg.read_text().replace("Pendulum-v1", "NoSuchEnv-v0"))
+    assert T.main(["--config", str(cfg), "--out", str(tmp_path / "m2")]) == 2
+    assert "is not registered" in capsys.readouterr().err
+    assert not (tmp_path / "m2").exists()
+
+
+def test_describe_residual_model(tmp_path):
+    z = tmp_path / "res.zip"
+    z.write_bytes(b"")
+    (tmp_path / "res.json").write_text(json.dumps({"algorithm": "SAC", "name": "Residual SAC on P3",
+                                                   "residual": {"base": "rbf-smc-model", "bound": 0.1},
+                                                   "training_budget": {"env_steps": 10, "wall_time_s": 1.0,
+                                                                       "machine": {"platform": "x", "cpu_count": 2}}}))
+    info = loading.describe_policy(str(z))
+    assert info["kind"] == "residual-rl" and info["residual"]["bound"] == 0.1 and info["label"] == "Residual SAC on P3"
+
+
+def test_benchmark_command_flow_with_stand_in_env_and_policies(tmp_path, capsys, monkeypatch):
+    """The command's own logic (three policies, result files, plots, summary), with the test
+    double env of test_benchmark.py and constant policies in place of P1–P3."""
+    from underwater_arm.benchmark import runner
+
+    levels = {"PID": 0.3, "RBFSMC": 0.2, "ModelCompensatedRBFSMC": 0.1}
+    monkeypatch.setattr(loading, "load_builtin_policy",
+                        lambda name: ConstantPolicy(np.full(6, levels[loading.BUILTIN[name][0]])))
+    monkeypatch.setattr(runner, "default_make_env", linear_make_env(10_000))
+    rc, out, err = run_cli(["benchmark", "--out", str(tmp_path), "--episodes", "2", "--quiet"], capsys)
+    assert rc == 0, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        f"{stem}_v1_paper.{ext}" for stem in ("P1-double-loop-PID", "P2-RBF-adaptive-sliding-mode",
+                                              "P3-RBF-SMC---identified-model") for ext in ("json", "png"))
+    assert f"are in {tmp_path.resolve()}/" in out
+    for line in ("P1 double-loop PID", "P2 RBF adaptive sliding mode", "P3 RBF-SMC + identified model"):
+        assert line in out
+    r = json.loads((tmp_path / "P1-double-loop-PID_v1_paper.json").read_text())
+    assert r["policy"] == {"name": "P1 double-loop PID", "spec": "pid", "label": "P1 double-loop PID", "kind": "classical"}
+    assert r["run"]["batched"] is True and r["suite"]["episodes_run"] == 2
+    # the RMS torque is the constant action times τ_max (the stand-in env applies it as is)
+    assert r["aggregate"]["mean_rms_torque_per_joint"][1] == pytest.approx(0.3 * 500.0)

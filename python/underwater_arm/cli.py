@@ -129,13 +129,18 @@ def cmd_evaluate(args, parser) -> int:
     results = []
     if args.ray:
         from .benchmark.distributed import run_many
-        from .benchmark.loading import BUILTIN
+        from .benchmark.loading import describe_policy
 
-        names = [args.name or (BUILTIN[p][1] if p in BUILTIN else Path(p).stem) for p in args.policy]
+        try:
+            described = [describe_policy(p) for p in args.policy]
+        except PolicySpecError as exc:
+            print(f"uwarm evaluate: error: {exc}", file=sys.stderr)
+            return 2
+        names = [args.name or d["label"] for d in described]
         results = run_many(args.policy, suites, address=None if args.ray == "local" else args.ray,
                            episodes=args.episodes, batched=False if args.no_batch else None, out=args.out,
-                           names=names, plots=not args.no_plots, progress=not args.quiet)
-        infos = [{"spec": p, "kind": "classical" if p in BUILTIN else "rl"} for p in args.policy for _ in suites]
+                           names=names, plots=not args.no_plots, progress=not args.quiet, policy_infos=described)
+        infos = [d for d in described for _ in suites]
     else:
         infos = []
         for spec in args.policy:

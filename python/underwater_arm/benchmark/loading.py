@@ -69,12 +69,11 @@ def read_sidecar(model_path: "str | Path") -> dict:
     return meta
 
 
-def load_policy(spec: str):
-    """(policy, info) for a ``--policy`` value: a built-in name or a ``PATH.zip`` SB3 model.
-    ``info`` = {"spec", "label", "kind", and for models "algorithm", "sidecar"...}."""
+def describe_policy(spec: str) -> dict:
+    """What a ``--policy`` value names, without loading anything but JSON: {"spec", "label",
+    "kind"} and, for a model, "algorithm", "training_budget", "residual" from its sidecar."""
     if spec in BUILTIN:
-        pol = load_builtin_policy(spec)
-        return pol, {"spec": spec, "label": BUILTIN[spec][1], "kind": "classical"}
+        return {"spec": spec, "label": BUILTIN[spec][1], "kind": "classical"}
     p = Path(spec)
     if p.suffix != ".zip":
         raise PolicySpecError(f"--policy must be one of {sorted(BUILTIN)} or a PATH.zip of a stable-baselines3 "
@@ -82,19 +81,29 @@ def load_policy(spec: str):
     if not p.is_file():
         raise PolicySpecError(f"--policy {spec}: no such file")
     meta = read_sidecar(p)
+    info = {"spec": spec, "label": str(meta.get("name", p.stem)), "kind": "rl", "algorithm": meta["algorithm"]}
+    if meta.get("training_budget"):
+        info["training_budget"] = meta["training_budget"]
+    if meta.get("residual"):
+        info["kind"] = "residual-rl"
+        info["residual"] = meta["residual"]
+    return info
+
+
+def load_policy(spec: str):
+    """(policy, info) for a ``--policy`` value: a built-in name or a ``PATH.zip`` SB3 model
+    (``info`` from :func:`describe_policy`)."""
+    info = describe_policy(spec)
+    if info["kind"] == "classical":
+        return load_builtin_policy(spec), info
     try:
         import stable_baselines3 as sb3
     except ImportError as exc:
         raise PolicySpecError(f"{spec}: loading an SB3 model needs stable-baselines3 (pip install '.[rl]')") from exc
-    model = getattr(sb3, meta["algorithm"]).load(str(p), device="cpu")
-    info = {"spec": spec, "label": meta.get("name", p.stem), "kind": "rl", "algorithm": meta["algorithm"]}
-    if meta.get("training_budget"):
-        info["training_budget"] = meta["training_budget"]
-    if meta.get("residual"):
+    model = getattr(sb3, info["algorithm"]).load(str(spec), device="cpu")
+    if info["kind"] == "residual-rl":
         from .residual import ResidualPolicy
 
-        r = meta["residual"]
-        info["kind"] = "residual-rl"
-        info["residual"] = r
+        r = info["residual"]
         return ResidualPolicy(load_builtin_policy(r["base"]), model, r["bound"], name=info["label"]), info
     return model, info
