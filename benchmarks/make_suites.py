@@ -12,7 +12,7 @@ uses generator seed 900_000_000 + 1000·k + 999 and episode (disturbance) seeds
 Trajectories are eq. (29) with coefficients in rad/s (MODEL.md §9). The paper suite uses the
 paper tracking trajectory (Table 2 × 2.5 deg/s, q_init = q_c, ω_f = 2π·0.1 rad/s). The
 randomized suite draws A, B ~ κ·U(−8, 8) deg/s, κ ~ U(1.5, 2.5), q_init = q_c + U(−15°, 15°),
-and keeps a draw only if peak |q̇_d| ≤ 1.4 rad/s, peak |q̈_d| ≤ 4 rad/s² and |q_d − q_c| ≤ 75°
+and keeps a draw only if peak |q̇_d| ≤ 1.4 rad/s, peak |q̈_d| ≤ 4 rad/s² and |q_d − q_c| ≤ 65°
 on every joint over the episode (the paper trajectory's envelope: 1.36 rad/s).
 """
 
@@ -47,7 +47,7 @@ TABLE2_B = [[6.857, -3.340, -1.701, -1.850, -7.570, 4.585],
             [3.448, 6.980, 0.288, 2.183, 4.043, -0.635],
             [-4.971, 7.308, -1.035, 3.577, 0.603, -6.837],
             [-6.934, -1.322, -6.248, -7.173, 3.457, 0.345]]
-MAX_QD, MAX_QDD, MAX_DEV = 1.4, 4.0, np.deg2rad(75.0)
+MAX_QD, MAX_QDD, MAX_DEV = 1.4, 4.0, np.deg2rad(65.0)
 
 
 def fourier(a, b, q_init, w, t):

@@ -165,7 +165,7 @@ def test_randomized_suite_trajectories_stay_in_the_documented_envelope():
             qs.append(q)
             qds.append(qd)
         assert np.abs(np.array(qds)).max() <= 1.4 + 1e-6
-        assert np.abs(np.array(qs) - qc).max() <= np.deg2rad(75) + 1e-6
+        assert np.abs(np.array(qs) - qc).max() <= np.deg2rad(65) + 1e-6
         starts.append(qs[0])
         assert not e.is_nominal_model
         m = e.make_model()

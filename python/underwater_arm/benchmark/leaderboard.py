@@ -163,6 +163,15 @@ def _cells(i: int, row: dict) -> list[str]:
             f"{100 * r['saturation_fraction']:.2f} %", str(r["failures"]), eps, _budget(row["budget"])]
 
 
+def _suite_description(key: str) -> str:
+    from .suites import available_suites, load_suite
+
+    if key in available_suites():
+        s = load_suite(key)
+        return f"{s.description} Seeds {min(s.seeds)}–{max(s.seeds)}."
+    return "A suite this package does not ship."
+
+
 def _md_escape(s: str) -> str:
     return html.escape(s, quote=False).replace("|", "\\|").replace("\n", " ")
 
@@ -177,7 +186,8 @@ def render_markdown(tabs: dict[str, list[dict]], generated: str) -> str:
     if not tabs:
         lines += ["No entries yet.", ""]
     for key, rows in tabs.items():
-        lines += [f"## {key}", "", "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+        lines += [f"## {key}", "", _md_escape(_suite_description(key)), "",
+                  "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
         for i, row in enumerate(rows, 1):
             lines.append("| " + " | ".join(_md_escape(c) for c in _cells(i, row)) + " |")
         lines.append("")
@@ -203,6 +213,7 @@ def render_html(tabs: dict[str, list[dict]], generated: str, root: Path) -> str:
     for key, rows in tabs.items():
         sid = "suite-" + re.sub(r"[^a-z0-9]+", "-", key.lower())
         out.append(f'<h2 id="{e(sid)}">{e(key)}</h2>')
+        out.append(f'<p class="suite-description">{e(_suite_description(key))}</p>')
         out.append(f'<table class="suite" data-suite="{e(key)}"><thead><tr>'
                    + "".join(f"<th>{e(c)}</th>" for c in COLUMNS) + "</tr></thead><tbody>")
         for i, row in enumerate(rows, 1):
