@@ -220,7 +220,7 @@ def test_train_save_writes_a_small_model_and_sidecar_that_uwarm_loads(tmp_path):
 
     T = _train_module()
     cfg = T.load_config(REPO / "baselines" / "rl" / "configs" / "sac.toml")
-    cfg["hyperparameters"].update(buffer_size=1000, learning_starts=50, batch_size=32)
+    cfg["hyperparameters"].update(buffer_size=1000, learning_starts=100, batch_size=32)
     env = gym.make("Pendulum-v1")      # a stand-in with Box spaces: the arm env is merged later
     model = T.build_model(cfg, env, seed=3)
     model.learn(total_timesteps=120, callback=T.progress_callback(120))
@@ -297,3 +297,40 @@ def test_benchmark_command_flow_with_stand_in_env_and_policies(tmp_path, capsys,
     assert r["run"]["batched"] is True and r["suite"]["episodes_run"] == 2
     # the RMS torque is the constant action times τ_max (the stand-in env applies it as is)
     assert r["aggregate"]["mean_rms_torque_per_joint"][1] == pytest.approx(0.3 * 500.0)
+
+
+def test_evaluate_an_sb3_model_into_a_leaderboard_entry_with_its_budget(tmp_path, capsys, monkeypatch):
+    """PATH.zip + sidecar → scored run → entry of kind 'rl' carrying the training budget → page."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    from underwater_arm.benchmark import runner
+
+    class Box42(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (42,), np.float64)
+        action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+
+        def reset(self, seed=None, options=None):
+            return np.zeros(42), {}
+
+        def step(self, a):
+            return np.zeros(42), 0.0, False, False, {}
+
+    T = _train_module()
+    cfg = T.load_config(REPO / "baselines" / "rl" / "configs" / "td3.toml")
+    cfg["hyperparameters"].update(buffer_size=500, learning_starts=20, batch_size=16)
+    model = T.build_model(cfg, Box42(), seed=2)
+    model.learn(40)
+    zpath, _ = T.save(model, cfg, tmp_path / "models", "td3", wall_time_s=2.0, seed=2)
+    monkeypatch.setattr(runner, "default_make_env", linear_make_env(300))   # truncates after 300 steps
+    board = tmp_path / "lb"
+    (board / "entries").mkdir(parents=True)
+    rc, out, err = run_cli(["evaluate", "--policy", str(zpath), "--episodes", "2", "--out", str(tmp_path / "res"),
+                            "--entry", "--leaderboard", str(board), "--quiet"], capsys)
+    assert rc == 0, err
+    (name, entry), = LB.load_entries(board)
+    assert entry["policy"] == {"kind": "rl", "spec": str(zpath), "algorithm": "TD3"}
+    assert entry["training_budget"]["env_steps"] == 40
+    assert entry["results"]["v1/paper"]["episodes"] == 2 and entry["results"]["v1/paper"]["complete"] is False
+    page = LB.build(board)["html"].read_text()
+    assert "TD3 (torques)" in page and "40 steps" in page and "(partial)" in page
