@@ -179,6 +179,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "models")
     ap.add_argument("--stem", help="file stem of the saved model (default: the config's stem)")
     ap.add_argument("--tensorboard", help="TensorBoard log directory (off by default)")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch threads (default 1: fastest for 64×64 MLPs on a small machine)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:
@@ -197,6 +199,9 @@ def main(argv=None) -> int:
     except ConfigError as exc:
         print(f"train.py: {exc}", file=sys.stderr)
         return 2
+    import torch
+
+    torch.set_num_threads(max(1, args.threads))
     seed = cfg["train"].get("seed", 0)
     model = build_model(cfg, env, args.tensorboard, seed)
     total = cfg["train"]["total_timesteps"]

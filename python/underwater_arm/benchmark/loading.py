@@ -100,6 +100,11 @@ def load_policy(spec: str):
         import stable_baselines3 as sb3
     except ImportError as exc:
         raise PolicySpecError(f"{spec}: loading an SB3 model needs stable-baselines3 (pip install '.[rl]')") from exc
+    import torch
+
+    # Small MLPs run fastest on one thread: on this 2-core machine a batch-of-10 predict took
+    # 0.9 ms with 1 thread against 19.6 ms with 2 (thread contention).
+    torch.set_num_threads(1)
     model = getattr(sb3, info["algorithm"]).load(str(spec), device="cpu")
     if info["kind"] == "residual-rl":
         from .residual import ResidualPolicy
