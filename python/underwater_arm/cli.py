@@ -185,10 +185,23 @@ def cmd_benchmark(args, parser) -> int:
     print("Scored benchmark (lower score is better; score = 1000 · CVaR_0.2 of per-episode RMS error, mrad):")
     for res in sorted(results, key=lambda r: r["score"]):
         print("  " + _summary_line(res))
+    from .benchmark.results import atomic_write_text
+
+    ranked = sorted(results, key=lambda r: r["score"])
+    md = [f"# Scored benchmark on {args.suite}", "",
+          "Score = 1000 · CVaR_0.2 of the per-episode RMS tracking error (mrad), lower is better (docs/benchmark.md).", "",
+          "| policy | score (mrad) | mean RMS error (rad) | worst max error (rad) | failures | plot |", "|---|---|---|---|---|---|"]
+    for r in ranked:
+        a = r["aggregate"]
+        plot = f"![plot]({r['plots'][0]})" if r.get("plots") else ""
+        md.append(f"| {r['policy']['name']} | {r['score']:.4f} | {a['mean_rms_error']:.3e} | {a['worst_max_error']:.3e} "
+                  f"| {a['failures']}/{a['episodes']} | {plot} |")
+    summary = atomic_write_text(args.out / "summary.md", "\n".join(md) + "\n")
     print()
     print(f"Results (JSON) and tracking-error plots (PNG) are in {args.out.resolve()}/:")
     for res in results:
         print(f"  {Path(res['result_file']).name}   {res['plots'][0] if res.get('plots') else ''}")
+    print(f"  {summary.name} (this table, with the plots)")
     print("Protocol and metrics: docs/benchmark.md. Add a result to the leaderboard: "
           "uwarm evaluate --policy ... --entry, then uwarm leaderboard.")
     return 0
