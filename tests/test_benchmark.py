@@ -560,3 +560,17 @@ def test_runner_falls_back_to_single_envs_when_the_batched_env_fails():
     with pytest.warns(RuntimeWarning, match="no batched env here"):
         res = bm.run_suite(ConstantPolicy(np.zeros(6)), small_suite(3, 15), progress=True, make_env=make)
     assert [e["steps"] for e in res["episodes"]] == [15, 15, 15]
+
+
+@pytest.mark.parametrize("key", ["v1/paper", "v1/randomized", "v1/current"])
+def test_every_suite_episode_is_feasible_within_the_torque_limits(key):
+    """The inverse dynamics of the episode's own arm along its reference, with the temperature
+    drift, needs at most 75 % of τ_max on every joint (measured: ≤ 65 %, joint 2 in the 1 m/s
+    current), leaving room for the disturbance (3σ = 12 % on joint 2) and feedback."""
+    for e in bm.load_suite(key).episodes:
+        arm, tr = e.make_model(), e.make_trajectory()
+        tm = arm.torque_limits
+        for t in np.linspace(0.0, e.duration, 201):
+            q, qd, qdd = tr(t)
+            tau = arm.inverse_dynamics(q, qd, qdd, temperature=15.0 + 20.0 * t / e.duration)
+            assert np.all(np.abs(tau) <= 0.75 * tm), (e.id, t, tau / tm)
