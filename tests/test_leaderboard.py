@@ -221,3 +221,20 @@ def test_html_page_renders_sorted_tables_and_plots_in_headless_chromium(tmp_path
     img = mpimg.imread(shot)
     assert img.shape[0] == 800 and img.shape[1] == 1200
     assert img[..., :3].std() > 0.01      # not a blank page
+
+
+def test_builder_puts_the_paper_table_between_the_project_readme_markers(tmp_path):
+    board = tmp_path / "leaderboard"
+    write_board(board, {"a.json": entry("P1 PID", {"v1/paper": 9.0}), "b.json": entry("P3", {"v1/paper": 0.3})})
+    readme = tmp_path / "README.md"
+    readme.write_text("# Project\n\nintro\n\n<!-- leaderboard:start -->\nold table\n<!-- leaderboard:end -->\n\n## After\n")
+    out = LB.build(board)
+    text = readme.read_text()
+    assert out["project_readme"] == readme
+    assert "old table" not in text and text.startswith("# Project\n\nintro\n") and text.endswith("## After\n")
+    assert text.index("| 1 | P3 |") < text.index("| 2 | P1 PID |")
+    LB.build(board)                      # idempotent
+    assert readme.read_text() == text
+    plain = tmp_path / "other.md"
+    plain.write_text("no markers")
+    assert "project_readme" not in LB.build(board, readme=plain) and plain.read_text() == "no markers"

@@ -231,15 +231,45 @@ def render_html(tabs: dict[str, list[dict]], generated: str, root: Path) -> str:
     return "\n".join(out) + "\n"
 
 
-def build(root: "str | Path" = "leaderboard") -> dict[str, Path]:
+README_START = "<!-- leaderboard:start -->"
+README_END = "<!-- leaderboard:end -->"
+
+
+def splice_readme(text: str, tabs: dict[str, list[dict]], suite: str = "v1/paper") -> str | None:
+    """``text`` with the part between :data:`README_START` and :data:`README_END` replaced by a
+    compact table of ``suite`` (None if the markers are absent)."""
+    i, j = text.find(README_START), text.find(README_END)
+    if i < 0 or j < i:
+        return None
+    rows = tabs.get(suite, [])
+    lines = [f"Suite `{suite}` (score = 1000 · CVaR₀.₂ of the per-episode RMS tracking error, mrad; lower is "
+             "better; all suites in [leaderboard/README.md](leaderboard/README.md)):", "",
+             "| # | Entry | Kind | Score (mrad) ↓ | RMS error (rad) | Max error (rad) | Failures |", "|---|---|---|---|---|---|---|"]
+    for k, row in enumerate(rows, 1):
+        c = _cells(k, row)
+        lines.append("| " + " | ".join(_md_escape(x) for x in (c[0], c[1], c[2], c[3], c[4], c[5], c[10])) + " |")
+    if not rows:
+        lines.append("| | no entries yet | | | | | |")
+    return text[:i + len(README_START)] + "\n" + "\n".join(lines) + "\n" + text[j:]
+
+
+def build(root: "str | Path" = "leaderboard", readme: "str | Path | None" = None) -> dict[str, Path]:
     """Validate every entry and rewrite ``<root>/schema.json``, ``<root>/README.md`` and
-    ``<root>/index.html``. Raises :class:`EntryError` (nothing is written) if an entry is bad."""
+    ``<root>/index.html``; if ``readme`` (default: ``<root>/../README.md``) has the markers
+    ``<!-- leaderboard:start -->`` / ``<!-- leaderboard:end -->``, put the v1/paper table between
+    them. Raises :class:`EntryError` (nothing is written) if an entry is bad."""
     root = Path(root)
     if not (root / "entries").is_dir():
         raise ConfigError(f"{root}/entries is not a directory: run from the repository root or pass --dir")
     entries = load_entries(root)
     tabs = tables(entries)
     generated = f"from {len(entries)} entr{'y' if len(entries) == 1 else 'ies'}"
-    return {"schema": atomic_write_json(root / "schema.json", schema()),
-            "readme": atomic_write_text(root / "README.md", render_markdown(tabs, generated)),
-            "html": atomic_write_text(root / "index.html", render_html(tabs, generated, root))}
+    out = {"schema": atomic_write_json(root / "schema.json", schema()),
+           "readme": atomic_write_text(root / "README.md", render_markdown(tabs, generated)),
+           "html": atomic_write_text(root / "index.html", render_html(tabs, generated, root))}
+    top = Path(readme) if readme is not None else root.resolve().parent / "README.md"
+    if top.is_file():
+        new = splice_readme(top.read_text("utf-8"), tabs)
+        if new is not None:
+            out["project_readme"] = atomic_write_text(top, new)
+    return out
