@@ -574,3 +574,13 @@ def test_every_suite_episode_is_feasible_within_the_torque_limits(key):
             q, qd, qdd = tr(t)
             tau = arm.inverse_dynamics(q, qd, qdd, temperature=15.0 + 20.0 * t / e.duration)
             assert np.all(np.abs(tau) <= 0.75 * tm), (e.id, t, tau / tm)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("P3 RBF-SMC + identified model", "P3-RBF-SMC-identified-model"),
+    ("SAC (torques)_v1_current", "SAC-torques_v1_current"),
+    ("../../etc/passwd", "etc-passwd"),
+    ("", "policy"),
+])
+def test_result_file_names_are_safe(text, expected):
+    assert R.safe_name(text) == expected

@@ -288,7 +288,7 @@ def test_benchmark_command_flow_with_stand_in_env_and_policies(tmp_path, capsys,
     assert rc == 0, err
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [f"{stem}_v1_paper.{ext}" for stem in ("P1-double-loop-PID", "P2-RBF-adaptive-sliding-mode",
-                                               "P3-RBF-SMC---identified-model") for ext in ("json", "png")]
+                                               "P3-RBF-SMC-identified-model") for ext in ("json", "png")]
         + ["summary.md"])
     summary = (tmp_path / "summary.md").read_text()
     assert "![plot](P1-double-loop-PID_v1_paper.png)" in summary

@@ -90,8 +90,12 @@ def utc_now() -> str:
 
 def safe_name(text: str) -> str:
     """A file-name-safe version of ``text`` (letters, digits, ``-``, ``_``, ``.``)."""
-    out = "".join(c if (c.isalnum() or c in "-_.") else "-" for c in text)
-    return out.strip("-.") or "policy"
+    import re
+
+    out = "".join(c if (c.isascii() and (c.isalnum() or c in "-_.")) else "-" for c in text)
+    out = re.sub(r"-+", "-", out)
+    out = re.sub(r"-*_-*", "_", out)
+    return out.strip("-._") or "policy"
 
 
 def plot_tracking(path, traces: dict, title: str, dt: float) -> Path:
