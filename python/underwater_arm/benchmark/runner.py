@@ -274,11 +274,11 @@ def write_result(result: dict, traces: dict[str, np.ndarray], out: "str | Path",
     stem = _results.safe_name(f"{result['policy']['name']}_{result['suite']['version']}_{result['suite']['name']}")
     result = dict(result)
     if plots:
-        ids = [r["id"] for r in result["episodes"]]
-        first = traces.get(ids[0]) if ids else None
-        if first is not None and first.shape[0]:
+        ids = [r["id"] for r in result["episodes"] if traces.get(r["id"]) is not None and traces[r["id"]].shape[0]]
+        first = traces[ids[0]] if ids else None
+        if first is not None:
             png = out / f"{stem}.png"
-            env = [np.abs(traces[i]).max(axis=1) for i in ids if traces[i].shape[0]]
+            env = [np.abs(traces[i]).max(axis=1) for i in ids]
             _results.plot_tracking(png, {"first": first, "envelope": env},
                                    f"{result['policy']['name']} on {result['suite']['key']}: tracking error "
                                    f"(score {result['score']:.3f} mrad)", dt * TRACE_STRIDE)
