@@ -37,6 +37,7 @@ def run_cli(args, capsys):
     (["evaluate", "--policy", "pid", "--episodes", "three"], "expected a positive integer, got 'three'"),
     (["evaluate", "--policy", "/nonexistent/model.zip"], "no such model file"),
     (["evaluate"], "--policy"),
+    (["evaluate", "--policy", "pid", "--policy", "rbf-smc", "--name", "x"], "--name names one result"),
     ([], "COMMAND"),
     (["frobnicate"], "invalid choice"),
 ])

@@ -126,6 +126,8 @@ def cmd_evaluate(args, parser) -> int:
     from .benchmark.loading import PolicySpecError, load_policy
 
     suites = args.suite or ["v1/paper"]
+    if args.name and len(args.policy) > 1:
+        parser.error("--name names one result: give it with a single --policy")
     results = []
     if args.ray:
         from .benchmark.distributed import run_many
