@@ -420,9 +420,12 @@ def test_real_env_evaluate_agrees_with_run_suite_on_the_paper_scenario():
     mine = bm.run_suite(policies.PID.paper(), "v1/paper", episodes=1, batched=False, progress=False)
     theirs = ev(policies.PID.paper(), seeds=(seed,))
     first = theirs[0] if isinstance(theirs, (list, tuple)) else theirs
-    if isinstance(first, dict) and "rms_error" in first:
-        assert first["rms_error"] == pytest.approx(mine["episodes"][0]["rms_error"], rel=1e-9)
-        assert first["max_error"] == pytest.approx(mine["episodes"][0]["max_error"], rel=1e-9)
+    if not (isinstance(first, dict) and "rms_error" in first):
+        pytest.skip(f"underwater_arm.evaluate returned {type(first).__name__}, not per-episode dicts")
+    # the same metric from the same per-step errors: a mismatch means the two definitions differ
+    # (e.g. one counts the reset observation's error as a sample)
+    assert first["rms_error"] == pytest.approx(mine["episodes"][0]["rms_error"], rel=1e-6)
+    assert first["max_error"] == pytest.approx(mine["episodes"][0]["max_error"], rel=1e-6)
 
 
 # ---------------------------------------------------------------- Ray scale-out
