@@ -401,7 +401,8 @@ def _real_env_or_skip():
 
 def test_real_env_pid_on_two_paper_episodes_batched_equals_single(tmp_path):
     policies = _real_env_or_skip()
-    single = bm.run_suite(policies.PID.paper(), "v1/paper", episodes=2, batched=False, progress=False)
+    single = bm.run_suite(policies.PID.paper(), "v1/paper", episodes=2, batched=False, progress=False,
+                          name="pid")
     batch = bm.run_suite(policies.PID.paper(), "v1/paper", episodes=2, batched=True, progress=False,
                          out=tmp_path, name="pid")
     assert bm.comparable(single) == bm.comparable(batch)
