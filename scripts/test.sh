@@ -9,6 +9,15 @@ echo "== install: package with test and rl extras"
 "$PY" -m pip install --disable-pip-version-check -q --upgrade pip >/dev/null 2>&1 || true
 "$PY" -m pip install --disable-pip-version-check -q ".[test,rl]"
 
+echo "== Chromium (Debian package), for the headless-browser test of the leaderboard page"
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null
+  else
+    echo "chromium is missing: run 'sudo apt-get install chromium' (the page test needs it)" >&2
+  fi
+fi
+
 echo "== cargo test (core crates)"
 cargo test --release --workspace --exclude underwater-arm-py
 

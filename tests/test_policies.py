@@ -289,3 +289,14 @@ def test_policies_are_robust_under_domain_randomisation():
             assert r["max_error"] < 0.2
         assert pol.weight_norm <= 500.0
         env.close()
+
+
+def test_evaluate_with_a_suite_is_a_scored_run():
+    # issue 5 §2: evaluate(policy, suite="v1/paper") is the scored run; its per-episode error
+    # must be the same as the plain evaluate() of the suite's first seed on the paper scenario.
+    r = ua.evaluate(ua.policies.PID.paper(), suite="v1/paper", episodes=1, plots=False, progress=False)
+    assert r["suite"]["key"] == "v1/paper" and r["seeds"] == [900000000]
+    plain = ua.evaluate(ua.policies.PID.paper(), seeds=r["seeds"])[0]
+    assert r["aggregate"]["mean_max_error"] == pytest.approx(plain["max_error"], rel=1e-9)
+    with pytest.raises(TypeError, match="suite"):
+        ua.evaluate(ua.policies.PID.paper(), suite="v1/paper", seeds=(1, 2))

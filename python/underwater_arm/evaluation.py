@@ -162,9 +162,14 @@ def _env_loop(policy: Any, env: Any, seed: int, record: bool, max_steps: int | N
     return out
 
 
-def evaluate(policy: Any, env: Any = None, seeds: Iterable[int] = (0,), *, record: bool = False, max_steps: int | None = None,
-             progress: bool = False, **scenario: Any) -> list[dict[str, Any]]:
+def evaluate(policy: Any, env: Any = None, seeds: Iterable[int] = (0,), *, suite: str | None = None, record: bool = False,
+             max_steps: int | None = None, progress: bool | None = None, **scenario: Any) -> Any:
     """Run one episode per seed and return per-episode metric dicts (see the module doc).
+
+    ``suite``: instead, a scored benchmark run on a frozen suite (``"v1/paper"``,
+    ``"v1/randomized"``, ``"v1/current"``; docs/benchmark.md): returns the result document of
+    :func:`underwater_arm.benchmark.run_suite`, to which the remaining keywords (``out``,
+    ``episodes``, ``name``, ``batched``, ``plots``) go; ``progress`` defaults to a bar.
 
     ``policy``: an underwater_arm policy, any object with SB3's ``predict``, or a callable
     obs → action. ``env``: None (paper scenario, or the one given by the scenario keywords)
@@ -173,6 +178,17 @@ def evaluate(policy: Any, env: Any = None, seeds: Iterable[int] = (0,), *, recor
     unless ``steps`` is given). ``progress``: tqdm bar over seeds.
     Unknown keywords raise TypeError.
     """
+    if suite is not None:
+        if env is not None or record or max_steps is not None or tuple(seeds) != (0,):
+            raise TypeError("evaluate(suite=...) takes its episodes, seeds and env from the suite: "
+                            "pass none of env, seeds, record, max_steps")
+        from .benchmark import run_suite
+
+        run_kw = {"out", "episodes", "name", "batched", "plots"}
+        bad = set(scenario) - run_kw
+        if bad:
+            raise TypeError(f"evaluate(suite=...) got unexpected keyword argument(s) {sorted(bad)}; allowed: {sorted(run_kw)}")
+        return run_suite(policy, suite, progress=True if progress is None else bool(progress), **scenario)
     allowed = {"model", "trajectory", "disturbance", "temperature", "steps", "frame_skip"}
     bad = set(scenario) - allowed
     if bad:
