@@ -395,12 +395,10 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DMat
     Ok(&data.mass_matrix)
 }
 
-/// Solve `a x = b` in place for symmetric positive definite `a` held in `data.factor`
-/// (copied from `matrix`), without allocating.
-pub(crate) fn spd_solve(data: &mut Data, matrix_is_mass: bool, extra_diag: Option<&[f64]>, rhs: &mut DVector<f64>) -> Result<()> {
-    if matrix_is_mass {
-        data.factor.copy_from(&data.mass_matrix);
-    }
+/// Solve (M + diag(extra_diag)) x = rhs in place, M = `data.mass_matrix`, factorising a copy
+/// in `data.factor` (Cholesky), without allocating.
+pub(crate) fn spd_solve(data: &mut Data, extra_diag: Option<&[f64]>, rhs: &mut DVector<f64>) -> Result<()> {
+    data.factor.copy_from(&data.mass_matrix);
     if let Some(d) = extra_diag {
         for (i, di) in d.iter().enumerate() {
             data.factor[(i, i)] += di;
@@ -430,7 +428,7 @@ pub fn forward_dynamics<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f
     for i in 0..model.dof() {
         rhs[i] = tau[i] - data.nle[i];
     }
-    let r = spd_solve(data, true, None, &mut rhs);
+    let r = spd_solve(data, None, &mut rhs);
     data.ddq = rhs;
     r?;
     Ok(&data.ddq)

@@ -174,8 +174,6 @@ impl Model {
                     "a positive semi-definite inertia about the COM",
                 ));
             }
-        }
-        for (i, l) in links.iter().enumerate() {
             if let Some(c) = &l.cylinder {
                 c.validate(&format!("links[{i}].cylinder"))?;
             }

@@ -178,7 +178,6 @@ impl Simulator {
         let h = model.dt;
         let t = self.state.time;
         let kelvin = self.temperature.at(t);
-        self.state.temperature = kelvin;
         self.last.temperature = kelvin;
         self.last.q_prev.copy_from_slice(self.state.q.as_slice());
         self.last.qd_prev.copy_from_slice(self.state.qd.as_slice());
@@ -245,7 +244,7 @@ impl Simulator {
             self.rhs[i] = h * (self.last.tau_applied[i] + self.last.disturbance[i] - self.data.tau[i] - tf);
         }
         let mut rhs = std::mem::replace(&mut self.rhs, DVector::zeros(0));
-        let r = spd_solve(&mut self.data, true, Some(&self.slope), &mut rhs);
+        let r = spd_solve(&mut self.data, Some(&self.slope), &mut rhs);
         for i in 0..n {
             let dv = rhs[i];
             self.last.friction[i] += self.slope[i] / h * dv;
@@ -271,7 +270,7 @@ impl Simulator {
         for i in 0..model.dof() {
             rhs[i] = self.last.tau_applied[i] + self.last.disturbance[i] - self.data.tau[i];
         }
-        let r = spd_solve(&mut self.data, true, None, &mut rhs);
+        let r = spd_solve(&mut self.data, None, &mut rhs);
         self.k[out] = rhs;
         r
     }

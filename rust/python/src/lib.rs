@@ -396,10 +396,6 @@ pub struct Disturbance {
     pub(crate) inner: core::Disturbance,
 }
 
-fn mask_arg(mask: Option<Vec<bool>>) -> Option<Vec<bool>> {
-    mask
-}
-
 #[pymethods]
 impl Disturbance {
     /// A component by kind name: "gaussian", "held" (params: hold s), "ou" (time constant s),
@@ -408,7 +404,7 @@ impl Disturbance {
     #[pyo3(signature = (kind, scale, mask = None, params = vec![]))]
     fn by_name(kind: &str, scale: &Bound<'_, PyAny>, mask: Option<Vec<bool>>, params: Vec<f64>) -> PyResult<Self> {
         let s = convert::to_vec(scale, "scale")?;
-        let c = core::DisturbanceComponent::by_name(kind, s, mask_arg(mask), &params).map_err(to_py)?;
+        let c = core::DisturbanceComponent::by_name(kind, s, mask, &params).map_err(to_py)?;
         Ok(Disturbance { inner: core::Disturbance { components: vec![c] } })
     }
     /// White Gaussian, standard deviation `sigma` per joint (N·m), fresh every step.
@@ -465,9 +461,7 @@ impl Disturbance {
         Ok(Disturbance { inner: self.inner.scaled(k) })
     }
     fn __add__(&self, other: &Disturbance) -> Self {
-        let mut c = self.inner.components.clone();
-        c.extend(other.inner.components.iter().cloned());
-        Disturbance { inner: core::Disturbance { components: c } }
+        Disturbance { inner: self.inner.clone() + other.inner.clone() }
     }
     /// Number of components.
     fn __len__(&self) -> usize {
