@@ -8,12 +8,12 @@ Procedure (documented in baselines/README.md):
   ramp, physics seeds s as well. Disjoint from every evaluation episode (paper trajectory,
   seeds 0–99). The paper's tracking trajectory is never used.
 - search: seeded random search in log space, multipliers in [1/3, 3] on each tuned gain
-  around the MODEL.md §11 defaults; candidate 0 is the defaults; ``--budget`` candidates
+  around the docs/model.md §11 defaults; candidate 0 is the defaults; ``--budget`` candidates
   per controller (the same for all three).
 - objective: mean RMS tracking error over the training set (rad); a candidate is rejected
   if an episode diverges, if more than 1 % of its steps saturate, or if its mean chattering
   index exceeds the defaults' by more than 5 % (tuning buys accuracy, not rougher torque;
-  this also keeps out the period-2 chatter hazard of MODEL.md §11).
+  this also keeps out the period-2 chatter hazard of docs/model.md §11).
 - P3 uses the identified model of ``python -m underwater_arm.identification`` (saved next
   to the gains as ``p3_identified_model.toml``), never the true one.
 

@@ -8,7 +8,7 @@
   model, against ``pinocchio.rnea`` on the dry arm; both called from Python with numpy arrays.
 
 Usage: python benchmarks/bench_core.py [--json out.json] [--markdown out.md]
-Targets (issue 2): step ≤ 0.6× mj_step; Python inverse_dynamics ≤ 1.0× pinocchio.rnea.
+Targets: step ≤ 0.6× mj_step; Python inverse_dynamics ≤ 1.0× pinocchio.rnea.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from test_dynamics_pinocchio import (  # noqa: E402  (the independent reference 
     pinocchio_paper_arm,
 )
 
-CYLINDERS = [  # MODEL.md §2: start, axis, length, diameter (link frame)
+CYLINDERS = [  # docs/model.md §2: start, axis, length, diameter (link frame)
     ((0, 0, -0.11145), (0, 0, 1), 0.2229, 0.164),
     ((0, 0, 0), (1, 0, 0), 0.758, 0.132),
     ((0, 0, 0), (1, 0, 0), 0.3615, 0.130),

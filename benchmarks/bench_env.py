@@ -1,5 +1,5 @@
-"""Speed of the UnderwaterArm environments against Gymnasium's MuJoCo Reacher-v5, in one run
-(issue #3 §8). Pre-generated actions for every env; best of ``--repeats`` timings.
+"""Speed of the UnderwaterArm environments against Gymnasium's MuJoCo Reacher-v5, in one run.
+Pre-generated actions for every env; best of ``--repeats`` timings.
 
 - single: ``gymnasium.make("UnderwaterArm-v0")`` vs ``gymnasium.make("Reacher-v5")`` steps/s
   (target ≥ 3×);

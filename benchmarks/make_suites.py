@@ -9,7 +9,7 @@ Every random draw comes from numpy's PCG64 seeded inside the reserved evaluation
 uses generator seed 900_000_000 + 1000·k + 999 and episode (disturbance) seeds
 900_000_000 + 1000·k + i, i = 0, 1, ... Training and tuning must use seeds outside the range.
 
-Trajectories are eq. (29) with coefficients in rad/s (MODEL.md §9). The paper suite uses the
+Trajectories are eq. (29) with coefficients in rad/s (docs/model.md §9). The paper suite uses the
 paper tracking trajectory (Table 2 × 2.5 deg/s, q_init = q_c, ω_f = 2π·0.1 rad/s). The
 randomized suite draws A, B ~ κ·U(−8, 8) deg/s, κ ~ U(1.5, 2.5), q_init = q_c + U(−15°, 15°),
 and keeps a draw only if peak |q̇_d| ≤ 1.4 rad/s, peak |q̈_d| ≤ 4 rad/s² and |q_d − q_c| ≤ 65°
@@ -36,7 +36,7 @@ OMEGA_F = 2 * np.pi * 0.1
 Q_C = np.deg2rad([0.0, 30.0, -60.0, -60.0, -90.0, 0.0])
 DISTURBANCE = {"kind": "gaussian", "sigma": [5.0, 20.0, 15.0, 10.0, 8.0, 5.0]}
 TEMPERATURE = {"kind": "linear", "start": 15.0, "end": 35.0, "duration": DURATION}
-# Table 2 (deg/s), MODEL.md §9: rows A1..A5, then B1..B5.
+# Table 2 (deg/s), docs/model.md §9: rows A1..A5, then B1..B5.
 TABLE2_A = [[6.456, -6.090, -6.960, -1.226, -2.516, -4.262],
             [-0.658, -3.999, 6.402, 7.399, -5.453, -6.304],
             [6.674, -4.390, 6.148, 7.696, 6.184, -1.603],
@@ -79,7 +79,7 @@ def paper_trajectory():
     core = ua.FourierTrajectory.paper_tracking()
     for mine, theirs in ((a, core.a), (b, core.b), (Q_C, core.q_init), (OMEGA_F, core.base_frequency)):
         if not np.allclose(mine, theirs, rtol=1e-12, atol=1e-12):
-            raise SystemExit(f"the core's paper_tracking() differs from MODEL.md §9: {theirs} vs {mine}")
+            raise SystemExit(f"the core's paper_tracking() differs from docs/model.md §9: {theirs} vs {mine}")
     return {"a": core.a.tolist(), "b": core.b.tolist(), "q_init": core.q_init.tolist(),
             "base_frequency": float(core.base_frequency)}
 
@@ -112,7 +112,7 @@ def episode(suite, i, seed, trajectory, model):
 def make_paper():
     k = 0
     eps = [episode("paper", i, BASE + 1000 * k + i, paper_trajectory(), nominal_model()) for i in range(10)]
-    return {"description": "The paper's tracking trajectory (MODEL.md §9: Table 2 × 2.5, q_init = q_c, "
+    return {"description": "The paper's tracking trajectory (docs/model.md §9: Table 2 × 2.5, q_init = q_c, "
                            "10 s) on the nominal paper arm, paper disturbance, 15 → 35 °C; 10 disturbance seeds.",
             "episodes": eps}
 

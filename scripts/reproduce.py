@@ -1,4 +1,4 @@
-"""Reproduce the seed paper's figures 1–8 and its numbers (MODEL.md §12).
+"""Reproduce the seed paper's figures 1–8 and its numbers (docs/model.md §12).
 
     python scripts/reproduce.py [--out docs] [--seeds 10]
 
@@ -211,7 +211,7 @@ def main(argv=None) -> int:
         "Paper: Fu et al., *Adaptive sliding mode control of underwater manipulator based on nonlinear",
         "dynamics model compensation*; model and the choices the paper leaves open: `MODEL.md`.",
         "",
-        "## Numbers beside the paper's (MODEL.md §12)",
+        "## Numbers beside the paper's (docs/model.md §12)",
         "",
         "| # | quantity | paper | ours | MODEL.md reference check |",
         "|---|---|---|---|---|",
@@ -265,7 +265,7 @@ def main(argv=None) -> int:
 DIFFERENCES = """## Where we differ from the paper, by how much, and why
 
 - **Base parameters: 58 instead of 56** (+2). The count depends on the kinematics, which the
-  paper does not give; ours (MODEL.md §2) yields 36 inertial + 4 rotor + 18 friction base
+  paper does not give; ours (docs/model.md §2) yields 36 inertial + 4 rotor + 18 friction base
   parameters (the I_motor columns of joints 1 and 2 are linear combinations of link-inertia
   columns, for joint 1 simply ZZ₁'s; all 18 friction columns are independent). Table 3's
   values cannot be compared one by one for the same reason.
@@ -282,7 +282,7 @@ DIFFERENCES = """## Where we differ from the paper, by how much, and why
   the friction law's deviation from (26)'s quadratic approximation.
 - **Hydrodynamic effect** (row 4): same order of magnitude, smaller on joints 2–4 (−30 to
   −75 %) and larger on joint 5 (+1 N·m): the paper's kinematics, coefficients and its (23)–(24)
-  are unknown or dimensionally wrong (MODEL.md §6); we use strip theory with C_D = 1.2,
+  are unknown or dimensionally wrong (docs/model.md §6); we use strip theory with C_D = 1.2,
   C_A = 1.0 on cylinders fitted to Table 1.
 - **P1's max error** matches the paper's 0.022 rad within a few per cent (row 5). P2 and P3 are
   one and two orders of magnitude better; the paper gives no numbers for them, only the
@@ -293,7 +293,7 @@ DIFFERENCES = """## Where we differ from the paper, by how much, and why
 - **Tuned gains** (`baselines/`, tuned on random training trajectories only) halve P1's
   error (0.012 rad) and improve P2 and P3 by 1.3–1.8×; the paper's 0.022 rad is reproduced
   with MODEL.md's documented defaults, and the ordering P3 < P2 < P1 holds with both.
-- **Controller equations** follow MODEL.md §11's corrections of (36)–(45) (minus sign in the
+- **Controller equations** follow docs/model.md §11's corrections of (36)–(45) (minus sign in the
   RBF, pre-multiplied fun2, adaptive-law signs from the Lyapunov derivation, projection of ĝ,
   boundary layer φ = 0.1 rad/s instead of sgn); as printed they are unstable or undefined."""
 

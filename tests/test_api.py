@@ -82,7 +82,7 @@ def test_breakdown_sums_and_effect_switches_remove_their_terms(paper):
 
 
 def test_friction_law_and_thermal_drift_match_eqs_14_to_17(paper):
-    # Joint 3 at 1.36 rad/s (MODEL.md §9: its friction changes by about 8 N·m from 15 to 35 °C).
+    # Joint 3 at 1.36 rad/s (docs/model.md §9: its friction changes by about 8 N·m from 15 to 35 °C).
     def law(v, k, fc, fv, dl):
         return ((fc[0] + fc[1] * k) + (fv[0] + fv[1] * k) * abs(v) ** (dl[0] + dl[1] * k)) * math.tanh(v / 0.02)
 
@@ -156,7 +156,7 @@ URDF_ONE_LINK = """<?xml version="1.0"?>
 
 
 def test_urdf_collision_cylinder_gives_closed_form_drag_and_added_inertia(tmp_path):
-    # MODEL.md §6 closed forms for a link rotating about its end: ½ρ C_D D ω|ω| L⁴/4, ρ C_A A L³/3.
+    # docs/model.md §6 closed forms for a link rotating about its end: ½ρ C_D D ω|ω| L⁴/4, ρ C_A A L³/3.
     p = tmp_path / "stick.urdf"
     p.write_text(URDF_ONE_LINK)
     air = ua.ArmModel.from_urdf(str(p))
@@ -172,5 +172,5 @@ def test_urdf_collision_cylinder_gives_closed_form_drag_and_added_inertia(tmp_pa
 
 def test_frame_positions_are_the_dh_chain(paper):
     pos = paper.frame_positions(np.zeros(6))
-    # Stretched horizontally at q = 0 (MODEL.md §2): joint 4 at x = 0.758 + 0.3615.
+    # Stretched horizontally at q = 0 (docs/model.md §2): joint 4 at x = 0.758 + 0.3615.
     np.testing.assert_allclose(pos[4], [0.758 + 0.3615, -0.1474, 0.0], atol=1e-12)

@@ -149,7 +149,7 @@ def test_paper_suite_is_the_paper_tracking_trajectory_bit_for_bit():
         assert np.array_equal(t.a, ref.a) and np.array_equal(t.b, ref.b)
         assert np.array_equal(t.q_init, ref.q_init) and t.base_frequency == ref.base_frequency
         assert e.is_nominal_model and "model" not in bm.env_kwargs(e)
-    # and it is Table 2 × 2.5 deg/s (MODEL.md §9), A1 of joint 1 = 6.456 deg/s
+    # and it is Table 2 × 2.5 deg/s (docs/model.md §9), A1 of joint 1 = 6.456 deg/s
     assert ref.a[0, 0] == pytest.approx(np.deg2rad(6.456 * 2.5), rel=1e-12)
 
 
@@ -407,7 +407,7 @@ def test_real_env_pid_on_two_paper_episodes_batched_equals_single(tmp_path):
                          out=tmp_path, name="pid")
     assert bm.comparable(single) == bm.comparable(batch)
     assert batch["aggregate"]["failures"] == 0
-    # MODEL.md §11: P1's max error on the paper trajectory is about 0.023 rad
+    # docs/model.md §11: P1's max error on the paper trajectory is about 0.023 rad
     assert 0.005 < batch["aggregate"]["worst_max_error"] < 0.1
     assert (tmp_path / "pid_v1_paper.png").exists()
 

@@ -148,7 +148,7 @@ def test_benchmark_command_scores_p1_p2_p3_and_says_where_results_are(tmp_path, 
     assert len(results) == 3 and len(list(tmp_path.glob("*.png"))) == 3 and (tmp_path / "summary.md").exists()
     assert str(tmp_path.resolve()) in out
     score = {r["policy"]["spec"]: r["score"] for r in results.values()}
-    # MODEL.md §11 / issue 4: P3 < P2 < P1 on the paper scenario
+    # docs/model.md §11: P3 < P2 < P1 on the paper scenario
     assert score["rbf-smc-model"] < score["rbf-smc"] < score["pid"]
     for r in results.values():
         assert r["run"]["package_version"] and r["run"]["machine"]["cpu_count"]

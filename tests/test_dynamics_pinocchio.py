@@ -20,7 +20,7 @@ DH = [(0, 0, 0), (90, 0, 0), (0, 0.758, 0), (0, 0.3615, 0.1474), (90, 0, 0.0623)
 ARMATURE = [4.3, 4.3, 3.2, 2.6, 1.3, 1.3]
 MASS = [5.4, 12.1, 5.122, 3.011, 3.011, 6.2]
 COM = [(0, -0.0105, -0.0093), (0.3186, 0, 0.0017), (0.137, 0, 0.002), (0, 0.0073, 0.0063), (0, 0.0073, -0.0063), (0, 0, -0.2019)]
-# Table 1: (xx, xy, xz, yy, yz, zz) about the link frame origin (MODEL.md §3).
+# Table 1: (xx, xy, xz, yy, yz, zz) about the link frame origin (docs/model.md §3).
 INERTIA_O = [
     (0.0338, 0, 0, 0.0306, 0, 0.0223),
     (0.0426, 0, -0.0162, 2.3345, 0, 2.3213),
@@ -95,7 +95,7 @@ def test_paper_arm_mass_matrix_gravity_forward_dynamics_match_pinocchio(dry_pape
 
 
 def test_paper_mass_matrix_diagonal_is_model_md_nominal(paper):
-    # MODEL.md §11 quotes M̄ = [25, 26, 6, 3, 1.6, 1.3] at the working point (wet).
+    # docs/model.md §11 quotes M̄ = [25, 26, 6, 3, 1.6, 1.3] at the working point (wet).
     m = paper.mass_matrix(np.deg2rad([0, 30, -60, -60, -90, 0]))
     np.testing.assert_allclose(np.diag(m), [25, 26, 6, 3, 1.6, 1.3], rtol=0.05)
 

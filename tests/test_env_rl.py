@@ -1,5 +1,5 @@
-"""stable-baselines3 PPO and SAC run a short learn() on the single and on the batched env
-(issue #3 §6). Kept to a few hundred steps: this checks the plumbing, not learning."""
+"""stable-baselines3 PPO and SAC run a short learn() on the single and on the batched env.
+Kept to a few hundred steps: this checks the plumbing, not learning."""
 
 from __future__ import annotations
 

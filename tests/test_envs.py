@@ -1,4 +1,4 @@
-"""The single Gymnasium environment: registration, conformance (issue #3 §6), the paper
+"""The single Gymnasium environment: registration, conformance, the paper
 scenario, arguments, bad input (§7), rendering."""
 
 from __future__ import annotations

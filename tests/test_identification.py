@@ -1,4 +1,4 @@
-"""Identification (paper §4.2, MODEL.md §10): regressor against the independent RNEA, base
+"""Identification (paper §4.2, docs/model.md §10): regressor against the independent RNEA, base
 parameters, validation below the paper's per-joint figure, identified model file and
 evaluation, excitation optimisation, bad input."""
 
@@ -28,7 +28,7 @@ def test_regressor_times_true_parameters_is_dry_inverse_dynamics(paper, rng):
 
 
 def test_base_parameter_count_is_58(ident):
-    # MODEL.md §10: 36 inertial + 4 rotor + 18 friction for our kinematics (the paper: 56).
+    # docs/model.md §10: 36 inertial + 4 rotor + 18 friction for our kinematics (the paper: 56).
     names = ident.base_parameters
     assert len(names) == 58
     assert sum(n.split(".")[1] in ("f_c", "f_1", "f_2") for n in names) == 18

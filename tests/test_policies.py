@@ -1,4 +1,4 @@
-"""Reference policies (MODEL.md §11) and evaluate(): the issue's acceptance (ordering on ≥ 10
+"""Reference policies (docs/model.md §11) and evaluate(): the issue's acceptance (ordering on ≥ 10
 seeds of the paper scenario, P3's smoother torque on joints 1–3), the fast path equal to a
 predict loop bit for bit, robustness, batches, bad input."""
 
@@ -28,7 +28,7 @@ def test_ordering_p3_p2_p1_on_every_seed(results):
 
 
 def test_magnitudes_near_the_reference_check(results):
-    # MODEL.md §11 reference check: max error P1 0.0231, P2 0.00157, P3 0.00054 rad (the paper's
+    # docs/model.md §11 reference check: max error P1 0.0231, P2 0.00157, P3 0.00054 rad (the paper's
     # Fig. 7: P1 0.022 rad). Same order of magnitude on every seed.
     for k in range(len(SEEDS)):
         assert 0.01 < results["P1"][k]["max_error"] < 0.04
@@ -292,7 +292,7 @@ def test_policies_are_robust_under_domain_randomisation():
 
 
 def test_evaluate_with_a_suite_is_a_scored_run():
-    # issue 5 §2: evaluate(policy, suite="v1/paper") is the scored run; its per-episode error
+    # evaluate(policy, suite="v1/paper") is the scored run; its per-episode error
     # must be the same as the plain evaluate() of the suite's first seed on the paper scenario.
     r = ua.evaluate(ua.policies.PID.paper(), suite="v1/paper", episodes=1, plots=False, progress=False)
     assert r["suite"]["key"] == "v1/paper" and r["seeds"] == [900000000]

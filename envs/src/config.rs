@@ -1,6 +1,6 @@
 //! The scenario configuration: every default of the environments, in one place.
 //!
-//! [`ScenarioConfig::paper`] is the scenario of `UnderwaterArm-v0` (MODEL.md §4, §8, §9): the
+//! [`ScenarioConfig::paper`] is the scenario of `UnderwaterArm-v0` (docs/model.md §4, §8, §9): the
 //! tracking trajectory of eq. (29) with κ = 2.5 for 10 s at 1 kHz, white Gaussian disturbance
 //! σ = [5, 20, 15, 10, 8, 5] N·m, temperature 15 → 35 °C over the episode, start on the
 //! trajectory. The Python bindings start from these defaults and override single fields.
@@ -19,7 +19,7 @@ pub enum TrajectorySource {
     Random(RandomFourier),
 }
 
-/// A seeded distribution of Fourier trajectories, eq. (29) (MODEL.md §9).
+/// A seeded distribution of Fourier trajectories, eq. (29) (docs/model.md §9).
 ///
 /// Coefficients a_{j,n}, b_{j,n} ~ U(−bound, bound) (rad/s), q_init = centre + U(−offset,
 /// offset) (rad); then each joint's series is scaled down, if needed, so that its peak speed
@@ -29,18 +29,18 @@ pub enum TrajectorySource {
 pub struct RandomFourier {
     /// Number of harmonics. Default 5 (Table 2).
     pub harmonics: usize,
-    /// ω_f (rad/s). Default 2π·0.1 (MODEL.md §9).
+    /// ω_f (rad/s). Default 2π·0.1 (docs/model.md §9).
     pub base_frequency: f64,
     /// Bound on |a|, |b| (rad/s), per joint. Default 2.5 × 8 deg/s = 0.349 rad/s (Table 2's
     /// ±8 deg/s at the tracking trajectory's κ = 2.5).
     pub coefficient_bound: Vec<f64>,
-    /// Centre of q_init (rad). Default q_c = [0, 30, −60, −60, −90, 0]° (MODEL.md §2).
+    /// Centre of q_init (rad). Default q_c = [0, 30, −60, −60, −90, 0]° (docs/model.md §2).
     pub centre: Vec<f64>,
     /// Half-width of the uniform offset of q_init around the centre (rad). Default 10°.
     pub centre_offset: Vec<f64>,
     /// Bound on the peak joint speed (rad/s). Default 1.4 (the tracking trajectory's 1.36).
     pub max_velocity: f64,
-    /// Bound on the excursion around q_init (rad). Default 62° (MODEL.md §9).
+    /// Bound on the excursion around q_init (rad). Default 62° (docs/model.md §9).
     pub max_excursion: f64,
 }
 
@@ -143,7 +143,7 @@ pub(crate) fn uniform_in(rng: &mut ChaCha8Rng, [lo, hi]: [f64; 2]) -> f64 {
 }
 
 /// Domain randomisation of the physical parameters, drawn at every reset from the scenario
-/// RNG stream and applied with `Model::scaled` and `Model::with_current` (MODEL.md §3, §4,
+/// RNG stream and applied with `Model::scaled` and `Model::with_current` (docs/model.md §3, §4,
 /// §6). `None` leaves a parameter at its nominal value. Factors are multiplicative.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct DomainRandomization {
@@ -155,7 +155,7 @@ pub struct DomainRandomization {
     pub drag: Option<[f64; 2]>,
     /// Range of the factor on every added-mass coefficient C_A, eq. (18).
     pub added_mass: Option<[f64; 2]>,
-    /// Per-axis half-width (m/s) of a uniform current added to the model's (MODEL.md §6).
+    /// Per-axis half-width (m/s) of a uniform current added to the model's (docs/model.md §6).
     pub current: Option<[f64; 3]>,
 }
 
@@ -233,9 +233,9 @@ pub struct ScenarioConfig {
     pub max_episode_steps: Option<usize>,
     /// The reference trajectory. Default the paper's tracking trajectory, eq. (29), κ = 2.5.
     pub trajectory: TrajectorySource,
-    /// The torque disturbance (MODEL.md §8). Default white Gaussian σ = [5, 20, 15, 10, 8, 5] N·m.
+    /// The torque disturbance (docs/model.md §8). Default white Gaussian σ = [5, 20, 15, 10, 8, 5] N·m.
     pub disturbance: Disturbance,
-    /// Temperature schedule (MODEL.md §4). Default (None): 15 → 35 °C over the episode.
+    /// Temperature schedule (docs/model.md §4). Default (None): 15 → 35 °C over the episode.
     pub temperature: Option<TemperatureSchedule>,
     /// Effects override (None: the model's own). Default none.
     pub effects: Option<Effects>,
@@ -250,7 +250,7 @@ pub struct ScenarioConfig {
     pub preview: PreviewConfig,
     /// Domain randomisation. Default none.
     pub randomization: DomainRandomization,
-    /// Terminate when a joint leaves its position limits (MODEL.md §7). Default true.
+    /// Terminate when a joint leaves its position limits (docs/model.md §7). Default true.
     pub terminate_on_joint_limit: bool,
 }
 

@@ -54,9 +54,9 @@ pub enum Status {
 pub struct StepInfo {
     /// e = q_d − q after the step (rad), true (noise-free).
     pub tracking_error: Vec<f64>,
-    /// Applied torque after clipping to ±τ_max (N·m), MODEL.md §7.
+    /// Applied torque after clipping to ±τ_max (N·m), docs/model.md §7.
     pub tau: Vec<f64>,
-    /// Disturbance torque d (N·m), MODEL.md §8.
+    /// Disturbance torque d (N·m), docs/model.md §8.
     pub disturbance_torque: Vec<f64>,
     /// Joint friction torque, eqs. (14)–(17) (N·m).
     pub friction_torque: Vec<f64>,
@@ -435,7 +435,7 @@ impl Env {
 
     /// Add the last simulator step's drag + added-mass + buoyancy torque (eqs. (18)–(24)) to
     /// the info: the wet inverse dynamics without friction at (q_k, q̇_k, q̈), M(q_k) q̈ + n(q_k,
-    /// q̇_k), both left in the simulator's workspace by the semi-implicit step (MODEL.md §7),
+    /// q̇_k), both left in the simulator's workspace by the semi-implicit step (docs/model.md §7),
     /// minus the dry, frictionless inverse dynamics (rigid body, full weight, rotor). Equal to
     /// `Simulator::last_breakdown().hydrodynamic(i)` to rounding, at a fraction of its cost.
     fn add_hydrodynamic_torque(&mut self) -> Result<()> {

@@ -4,7 +4,7 @@
 //! the scenario configuration ([`ScenarioConfig`], one place for every default), the
 //! reference trajectory (fixed, eq. (29), or a seeded random Fourier distribution,
 //! [`RandomFourier`]), the observation of `uwarm_core::observation` (+ optional preview), the
-//! dense reward, termination (divergence, joint-limit violation, MODEL.md §7), observation
+//! dense reward, termination (divergence, joint-limit violation, docs/model.md §7), observation
 //! noise, domain randomisation ([`DomainRandomization`]) and a batched env ([`BatchEnv`])
 //! that steps N envs in one call on a rayon pool with Gymnasium's NEXT_STEP autoreset,
 //! bit-identical to N single envs for any thread count.

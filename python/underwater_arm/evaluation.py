@@ -1,6 +1,6 @@
 """Evaluation of policies on tracking episodes: :func:`evaluate`.
 
-Metrics per episode (MODEL.md §11–§12):
+Metrics per episode (docs/model.md §11–§12):
 
 - ``rms_error``, ``max_error``: RMS and max of the tracking error e = q_d − q over all
   steps and joints (rad); ``rms_error_joint``, ``max_error_joint``: the same per joint;

@@ -1,4 +1,4 @@
-"""Dynamic-parameter identification of the paper's §4.2, eqs. (26)–(32) (MODEL.md §10).
+"""Dynamic-parameter identification of the paper's §4.2, eqs. (26)–(32) (docs/model.md §10).
 
 The regressor H(q, q̇, q̈) of (27)–(28) has 14 columns per joint
 (:data:`PARAMETER_NAMES`: XX, XY, XZ, YY, YZ, ZZ about the joint frame, first moments

@@ -1,4 +1,4 @@
-"""Reference policies of the paper's §5 (MODEL.md §11), acting on the environment's
+"""Reference policies of the paper's §5 (docs/model.md §11), acting on the environment's
 observation only.
 
 Three controllers, all implemented in Rust (``uwarm_core::control``) and exposed with
@@ -7,7 +7,7 @@ agent:
 
 - :class:`PID` (P1): the double-loop PID;
 - :class:`RBFSMC` (P2): the RBF-network adaptive sliding-mode controller, eqs. (36)–(45)
-  with MODEL.md §11's corrections (minus sign in (38), pre-multiplied fun2, Lyapunov signs
+  with docs/model.md §11's corrections (minus sign in (38), pre-multiplied fun2, Lyapunov signs
   of the adaptive laws, projection of ĝ into [0.7, 1.5]·g_nom, boundary layer φ);
 - :class:`ModelCompensatedRBFSMC` (P3): P2 plus compensation with an *identified* model
   (:mod:`underwater_arm.identification`), never the simulator's true one.
@@ -69,7 +69,7 @@ class Policy:
     # -- construction -------------------------------------------------------------------
     @classmethod
     def paper(cls) -> "Policy":
-        """The documented default gains of MODEL.md §11."""
+        """The documented default gains of docs/model.md §11."""
         return cls()
 
     @classmethod
@@ -146,7 +146,7 @@ class Policy:
 
 
 class PID(Policy):
-    """P1, the double-loop PID (MODEL.md §11): v_cmd = q̇_d + K_pp e + K_ip∫e + K_dp ė,
+    """P1, the double-loop PID (docs/model.md §11): v_cmd = q̇_d + K_pp e + K_ip∫e + K_dp ė,
     τ = K_pv e_v + K_iv∫e_v + K_dv ė_v, e_v = v_cmd − q̇, anti-windup on both integrators.
 
     Defaults (``PID.paper()``): K_pp = 10 s⁻¹, K_pv = 40 M̄, K_iv = 400 M̄ with
@@ -157,7 +157,7 @@ class PID(Policy):
 
 
 class RBFSMC(Policy):
-    """P2, the RBF-network adaptive sliding-mode controller (36)–(45), corrected (MODEL.md §11).
+    """P2, the RBF-network adaptive sliding-mode controller (36)–(45), corrected (docs/model.md §11).
 
     Defaults (``RBFSMC.paper()``): c = 20 s⁻¹, η = 30 rad/s², φ = 0.1 rad/s, γ₁ = 2000,
     γ₂ = 1e-3, 7 RBF nodes ζ ∈ {−1.5, …, 1.5}, b = 3, g_nom = 1/M̄, ĝ ∈ [0.7, 1.5] g_nom,
@@ -174,7 +174,7 @@ def _paper_identified(seed: int = 0) -> Any:
 
 
 class ModelCompensatedRBFSMC(Policy):
-    """P3, P2 plus identified-model compensation (MODEL.md §11):
+    """P3, P2 plus identified-model compensation (docs/model.md §11):
     τ = M̂(q)[q̈_d + c ė + η sat(s/φ) − Q̂ h] + ĥ(q, q̇), with M̂ and ĥ from an
     :class:`~underwater_arm.identification.IdentifiedModel` only.
 

@@ -1,5 +1,5 @@
 """Policies by name for ``uwarm evaluate --policy``: the reference policies P1–P3 of
-``underwater_arm.policies`` (MODEL.md §11) and stable-baselines3 models saved as ``PATH.zip``
+``underwater_arm.policies`` (docs/model.md §11) and stable-baselines3 models saved as ``PATH.zip``
 with a metadata sidecar ``PATH.json`` (written by ``baselines/rl/train.py``) naming the
 algorithm and, for residual agents, the base policy and bound.
 

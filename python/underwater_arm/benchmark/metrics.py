@@ -1,7 +1,7 @@
 """Benchmark metrics of protocol v1 (docs/benchmark.md, "Metrics").
 
-Per episode, from the per-step ``info["tracking_error"]`` e = q_d − q (rad, MODEL.md §1) and
-``info["tau"]`` (applied torque after clipping to ±τ_max, N·m, MODEL.md §7):
+Per episode, from the per-step ``info["tracking_error"]`` e = q_d − q (rad, docs/model.md §1) and
+``info["tau"]`` (applied torque after clipping to ±τ_max, N·m, docs/model.md §7):
 
 * ``rms_error`` / ``rms_error_per_joint``: sqrt(mean e²) over all steps (and joints), rad;
 * ``max_error`` / ``max_error_per_joint``: max |e|, rad;

@@ -5,13 +5,13 @@ once by ``benchmarks/make_suites.py`` from seeds in the reserved evaluation rang
 (:data:`RESERVED_SEEDS`). Each episode lists everything it needs, written out explicitly:
 
 * ``seed``: the seed of ``env.reset(seed=...)``, i.e. of the physics stream that draws the
-  torque disturbance (MODEL.md §8);
+  torque disturbance (docs/model.md §8);
 * ``trajectory``: the reference, eq. (29) ``FourierTrajectory(a, b, q_init, base_frequency)``
   with ``a``, ``b`` (harmonics × dof) in rad/s, ``q_init`` in rad, ``base_frequency`` in rad/s;
   the episode starts on it (q(0) = q_d(0)), so its start pose is q_d(0);
 * ``duration`` (s) and ``steps`` (control steps at the env's default 1 ms period);
 * ``disturbance`` (kind, σ in N·m) and ``temperature`` (linear 15 → 35 °C over the episode,
-  MODEL.md §4): the environment's defaults, recorded here so that the protocol is readable;
+  docs/model.md §4): the environment's defaults, recorded here so that the protocol is readable;
 * ``model``: the arm, the paper arm with domain-randomisation factors ``mass_scale`` (per link),
   ``friction_scale`` (per joint), ``drag_scale`` (C_D factor), ``added_mass_scale`` (C_A
   factor) and the water ``current`` (m/s, base frame), realised with
@@ -33,9 +33,9 @@ from ..errors import ConfigError
 #: Seeds reserved for evaluation suites of protocol v1: [900_000_000, 901_000_000). Training and
 #: tuning must use seeds outside this range.
 RESERVED_SEEDS = (900_000_000, 901_000_000)
-#: The environment's default disturbance (MODEL.md §8), as written in the suite files.
+#: The environment's default disturbance (docs/model.md §8), as written in the suite files.
 PAPER_DISTURBANCE = {"kind": "gaussian", "sigma": [5.0, 20.0, 15.0, 10.0, 8.0, 5.0]}
-#: The environment's default temperature drift (MODEL.md §4), °C over the episode's duration.
+#: The environment's default temperature drift (docs/model.md §4), °C over the episode's duration.
 PAPER_TEMPERATURE = {"kind": "linear", "start": 15.0, "end": 35.0}
 #: Protocol versions shipped.
 VERSIONS = ("v1",)

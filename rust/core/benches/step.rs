@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the core algorithms on the paper arm (MODEL.md §2–§7).
+//! Criterion benchmarks of the core algorithms on the paper arm (docs/model.md §2–§7).
 //! Python-side ratios against Pinocchio and MuJoCo: `benchmarks/bench_core.py`.
 
 use criterion::{criterion_group, criterion_main, Criterion};

@@ -16,13 +16,13 @@ use serde::Deserialize;
 pub struct ArmFile {
     /// Model name. Default: the file stem.
     pub name: Option<String>,
-    /// Time step h (s). Default 0.001 (1 kHz, MODEL.md §7).
+    /// Time step h (s). Default 0.001 (1 kHz, docs/model.md §7).
     #[serde(default = "default_dt")]
     pub dt: f64,
-    /// Gravity in the base frame (m/s²). Default [0, 0, −9.7988] (MODEL.md §1).
+    /// Gravity in the base frame (m/s²). Default [0, 0, −9.7988] (docs/model.md §1).
     #[serde(default = "default_gravity")]
     pub gravity: [f64; 3],
-    /// Gauss–Legendre points per cylinder, 1–8. Default 4 (MODEL.md §6).
+    /// Gauss–Legendre points per cylinder, 1–8. Default 4 (docs/model.md §6).
     #[serde(default = "default_gauss")]
     pub gauss_points: usize,
     /// Water properties. Default: density 1000 kg/m³, no current.
@@ -222,7 +222,7 @@ fn default_about() -> String {
     "com".into()
 }
 
-/// `[joint.link.cylinder]`, MODEL.md §6.
+/// `[joint.link.cylinder]`, docs/model.md §6.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CylinderSpec {
@@ -302,7 +302,7 @@ fn build(spec: ArmFile, file: &str) -> Result<Model> {
         let jf = |f: &str| format!("joint[{i}].{f}");
         let (rot, trans) = match (&j.dh, &j.origin) {
             (Some(dh), None) => {
-                // Modified DH, MODEL.md §1–§2: Rx(α_{i−1}) Tx(a_{i−1}) then Tz(d_i) along the new z.
+                // Modified DH, docs/model.md §1–§2: Rx(α_{i−1}) Tx(a_{i−1}) then Tz(d_i) along the new z.
                 let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), dh.alpha).into_inner();
                 (rx, Vector3::new(dh.a, 0.0, 0.0) + rx * Vector3::new(0.0, 0.0, dh.d))
             }
@@ -345,7 +345,7 @@ fn build(spec: ArmFile, file: &str) -> Result<Model> {
         let tensor = inertia_tensor(l.inertia);
         let inertia_com = match l.inertia_about.as_str() {
             "com" => tensor,
-            // MODEL.md §3: Table 1's tensors are about the origin: I_C = I_O − m(|c|²𝟙 − c cᵀ).
+            // docs/model.md §3: Table 1's tensors are about the origin: I_C = I_O − m(|c|²𝟙 − c cᵀ).
             "origin" => tensor - l.mass * (Matrix3::identity() * com.norm_squared() - com * com.transpose()),
             other => return Err(cfg(lf("inertia_about"), format!("{other:?}"), "\"com\" or \"origin\"")),
         };
@@ -403,7 +403,7 @@ fn rename_field(name: &str) -> String {
     name.to_string()
 }
 
-/// The seed paper's arm, MODEL.md §2–§9, from the shipped data file `data/paper_arm.toml`.
+/// The seed paper's arm, docs/model.md §2–§9, from the shipped data file `data/paper_arm.toml`.
 pub fn paper_model() -> Model {
     model_from_toml_str(PAPER_ARM_TOML, "paper_arm.toml").expect("the shipped paper_arm.toml is valid (tested)")
 }

@@ -1,4 +1,4 @@
-//! Joint torque disturbances d, MODEL.md §8: white Gaussian d_k ~ N(0, diag(σ²)) drawn fresh
+//! Joint torque disturbances d, docs/model.md §8: white Gaussian d_k ~ N(0, diag(σ²)) drawn fresh
 //! every step (the paper's §4.3 "Gaussian noise of amplitude 5, 20, 15, 10, 8, 5 N·m", read as
 //! standard deviations), and the other kinds (held, Ornstein–Uhlenbeck, impulse, step,
 //! periodic). Components are picked by name, composed by summation, masked per joint, and
@@ -13,7 +13,7 @@ use rand_distr::{Distribution, StandardNormal};
 /// (random kinds) or amplitude (deterministic kinds).
 #[derive(Debug, Clone, PartialEq)]
 pub enum DisturbanceKind {
-    /// White Gaussian, fresh each step (MODEL.md §8 default).
+    /// White Gaussian, fresh each step (docs/model.md §8 default).
     Gaussian,
     /// Gaussian, redrawn every `hold` seconds and held in between.
     Held {
@@ -131,7 +131,7 @@ pub struct Disturbance {
     pub components: Vec<DisturbanceComponent>,
 }
 
-/// The paper's σ (N·m), MODEL.md §8.
+/// The paper's σ (N·m), docs/model.md §8.
 pub const PAPER_SIGMA: [f64; 6] = [5.0, 20.0, 15.0, 10.0, 8.0, 5.0];
 
 impl std::ops::Add for Disturbance {
@@ -283,7 +283,7 @@ impl DisturbanceState {
     }
 }
 
-/// Joint temperature schedule K(t) (°C), MODEL.md §4.
+/// Joint temperature schedule K(t) (°C), docs/model.md §4.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TemperatureSchedule {
     /// Constant K.

@@ -4,7 +4,7 @@
 //!
 //! Conventions: every link quantity is expressed in its own frame i; spatial vectors are
 //! ordered (linear, angular); the base is fixed. Accelerations are true accelerations
-//! (gravity enters as an explicit weight force on each link, MODEL.md §5, so that the added
+//! (gravity enters as an explicit weight force on each link, docs/model.md §5, so that the added
 //! mass never feels gravity).
 
 use crate::error::{check_vec, Result};
@@ -21,11 +21,11 @@ pub struct Breakdown {
     pub rotor: DVector<f64>,
     /// Joint friction, eqs. (14)–(17).
     pub friction: DVector<f64>,
-    /// Morison drag, eq. (18), MODEL.md §6.
+    /// Morison drag, eq. (18), docs/model.md §6.
     pub drag: DVector<f64>,
-    /// Added mass (inertial and velocity-product parts), eq. (18), MODEL.md §6.
+    /// Added mass (inertial and velocity-product parts), eq. (18), docs/model.md §6.
     pub added_mass: DVector<f64>,
-    /// Buoyancy (negative: it relieves the weight), eqs. (19)–(20), MODEL.md §5.
+    /// Buoyancy (negative: it relieves the weight), eqs. (19)–(20), docs/model.md §5.
     pub buoyancy: DVector<f64>,
 }
 
@@ -192,7 +192,7 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a:
         f[RIGID] = l.mass * (acc + al.cross(c) + w.cross(&w.cross(c)));
         m[RIGID] = io * al + w.cross(&(io * w)) + l.mass * c.cross(&acc);
         if pass.gravity {
-            // Weight m g at the COM, eq. (6) without the base-acceleration trick (MODEL.md §5).
+            // Weight m g at the COM, eq. (6) without the base-acceleration trick (docs/model.md §5).
             let weight = g_local * l.mass;
             f[RIGID] -= weight;
             m[RIGID] -= c.cross(&weight);
@@ -205,7 +205,7 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a:
         }
         if let Some(cyl) = &l.cylinder {
             if eff.drag {
-                // Morison drag per strip, MODEL.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
+                // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
                 let k = 0.5 * model.water_density * cyl.drag_coefficient * cyl.diameter;
                 for (r, wk) in &model.strips[i] {
                     let vk = vel + w.cross(r) - vc;
@@ -216,7 +216,7 @@ pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a:
                 }
             }
             if eff.added_mass {
-                // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), MODEL.md §6.
+                // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), docs/model.md §6.
                 let lam = &model.added_mass_inertia[i];
                 let vr = vel - vc;
                 let nu = Vector6::new(vr.x, vr.y, vr.z, w.x, w.y, w.z);
@@ -359,7 +359,7 @@ pub(crate) fn crba_after_kinematics(model: &Model, data: &mut Data) {
     for i in 0..n {
         data.composite[i] = model.rigid_inertia[i];
         if model.effects.added_mass {
-            // Added mass is implicit: Λ joins the link's spatial inertia (MODEL.md §6).
+            // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
             data.composite[i] += model.added_mass_inertia[i];
         }
     }

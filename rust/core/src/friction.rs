@@ -1,4 +1,4 @@
-//! Thermal nonlinear joint friction, eqs. (14)–(17), MODEL.md §4.
+//! Thermal nonlinear joint friction, eqs. (14)–(17), docs/model.md §4.
 //!
 //! τ_f = [f_c(K) + f_v(K) |q̇|^δ(K)] · sgn_ε(q̇), with f_c = f_c0 + f_c1 K,
 //! f_v = f_v0 + f_v1 K, δ = δ0 + δ1 K (K in °C). sgn_ε(x) = tanh(x/ε) regularises the sign
@@ -11,7 +11,7 @@
 pub enum FrictionLaw {
     /// |q̇|^δ with q̇ in rad/s, the paper's literal law (default).
     Literal,
-    /// (|q̇|/ω_ref)^δ, the normalised-velocity variant (MODEL.md §4).
+    /// (|q̇|/ω_ref)^δ, the normalised-velocity variant (docs/model.md §4).
     Normalized {
         /// Reference speed ω_ref (rad/s).
         omega_ref: f64,
@@ -121,7 +121,7 @@ impl Friction {
     }
 
     /// Friction torque τ_f(q̇, K) (N·m), eq. (14), and its slope ∂τ_f/∂q̇ ≥ 0 (N·m·s/rad)
-    /// for the semi-implicit integrator (MODEL.md §7).
+    /// for the semi-implicit integrator (docs/model.md §7).
     #[inline]
     pub fn torque_and_slope(&self, qd: f64, k: f64) -> (f64, f64) {
         let (fc, fv, delta) = self.coefficients(k);
@@ -158,7 +158,7 @@ mod tests {
 
     #[test]
     fn literal_law_matches_model_md_numbers() {
-        // MODEL.md §4: joint 2 at 15 °C: f_v = 0.647, δ = 11.75: viscous part 0.647 N·m at
+        // docs/model.md §4: joint 2 at 15 °C: f_v = 0.647, δ = 11.75: viscous part 0.647 N·m at
         // 1 rad/s, 0.647·1.5^11.75 = 75.9 at 1.5 and 0.647·2^11.75 = 2228 at 2 (MODEL.md rounds
         // these to 71 and 2080, which are ~7 % low).
         let f = paper_joint2();

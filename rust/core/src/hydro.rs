@@ -1,5 +1,5 @@
 //! Morison hydrodynamic loading by strip theory on each link's cylinder, eqs. (18), (21)–(24),
-//! MODEL.md §6.
+//! docs/model.md §6.
 //!
 //! For Gauss–Legendre points r_k along the cylinder axis u (weights w_k in metres) and the
 //! cross-flow projector P = 𝟙 − u uᵀ:
@@ -8,7 +8,7 @@
 //! - added mass: each strip carries the fluid momentum ρ_w C_A A P v_k. Summed over strips this
 //!   is a constant spatial inertia Λ in the link frame, and the load is the rate of change of
 //!   the fluid impulse, f_A = −(Λ ν̇_r + ν_r ×* Λ ν_r) (Kirchhoff's form, Fossen's M_A and
-//!   C_A). MODEL.md §6 writes the strip force as −ρ_w C_A A P a_k; that form omits the rotation
+//!   C_A). docs/model.md §6 writes the strip force as −ρ_w C_A A P a_k; that form omits the rotation
 //!   of the projector with the link (d/dt P ≠ 0) and does not conserve energy, so we use the
 //!   impulse form. Both have the same Λ (the same mass matrix) and agree on every joint torque
 //!   about axes perpendicular to the cylinders at steady rotation (the closed forms below).
@@ -31,9 +31,9 @@ pub struct Cylinder {
     pub diameter: f64,
     /// Section area A (m²), for added mass.
     pub area: f64,
-    /// Drag coefficient C_D (MODEL.md §6: 1.2).
+    /// Drag coefficient C_D (docs/model.md §6: 1.2).
     pub drag_coefficient: f64,
-    /// Added-mass coefficient C_A (MODEL.md §6: 1.0).
+    /// Added-mass coefficient C_A (docs/model.md §6: 1.0).
     pub added_mass_coefficient: f64,
 }
 

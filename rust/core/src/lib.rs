@@ -11,7 +11,7 @@
 //!   [`generalized_gravity`], [`forward_dynamics`];
 //! - Morison hydrodynamics ([`hydro`]), thermal friction ([`friction`]), disturbances
 //!   ([`disturbance`]), Fourier trajectories ([`trajectory`]);
-//! - the [`Simulator`] with the semi-implicit integrator of MODEL.md §7.
+//! - the [`Simulator`] with the semi-implicit integrator of docs/model.md §7.
 
 #![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate: it rejects NaN too. Index loops mirror the equations.

@@ -1,6 +1,6 @@
 //! The immutable arm [`Model`]: a serial chain of revolute joints with per-link rigid-body
 //! inertia, rotor inertia (armature), friction law, hydrodynamic cylinder and buoyancy
-//! density, limits, gravity, water and time step (MODEL.md §2–§7).
+//! density, limits, gravity, water and time step (docs/model.md §2–§7).
 //!
 //! A `Model` is built once (from the paper's data file, a user TOML file or a URDF) and
 //! never changes; algorithms write into a separate [`crate::Data`]. Share it between many
@@ -11,16 +11,16 @@ use crate::hydro::Cylinder;
 use nalgebra::{Matrix3, Vector3};
 
 /// Which physical effects the algorithms include. All on by default; switch them off for
-/// analysis (e.g. the "dry" model of the identification, MODEL.md §10).
+/// analysis (e.g. the "dry" model of the identification, docs/model.md §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Effects {
-    /// Morison drag, eq. (18), MODEL.md §6.
+    /// Morison drag, eq. (18), docs/model.md §6.
     pub drag: bool,
-    /// Added mass, eq. (18), MODEL.md §6 (implicit, in the mass matrix).
+    /// Added mass, eq. (18), docs/model.md §6 (implicit, in the mass matrix).
     pub added_mass: bool,
-    /// Buoyancy, eqs. (19)–(20), MODEL.md §5.
+    /// Buoyancy, eqs. (19)–(20), docs/model.md §5.
     pub buoyancy: bool,
-    /// Joint friction, eqs. (14)–(17), MODEL.md §4.
+    /// Joint friction, eqs. (14)–(17), docs/model.md §4.
     pub friction: bool,
 }
 
@@ -35,7 +35,7 @@ impl Effects {
     pub fn dry_frictionless() -> Self {
         Effects { drag: false, added_mass: false, buoyancy: false, friction: false }
     }
-    /// The identification model of MODEL.md §10: no water, friction on.
+    /// The identification model of docs/model.md §10: no water, friction on.
     pub fn dry() -> Self {
         Effects { drag: false, added_mass: false, buoyancy: false, friction: true }
     }
@@ -50,12 +50,12 @@ pub struct Link {
     pub mass: f64,
     /// Centre of mass c in frame i (m), Table 1.
     pub com: Vector3<f64>,
-    /// Rotational inertia about the COM, in frame i axes (kg·m²). MODEL.md §3: Table 1's
+    /// Rotational inertia about the COM, in frame i axes (kg·m²). docs/model.md §3: Table 1's
     /// tensors are about the frame origin and are converted with I_C = I_O − m(|c|²𝟙 − c cᵀ).
     pub inertia_com: Matrix3<f64>,
     /// Material density ρ_arm for buoyancy (kg/m³), eq. (19); `f64::INFINITY` for none.
     pub density: f64,
-    /// The Morison cylinder of the link, MODEL.md §6 (None: no hydrodynamic loading).
+    /// The Morison cylinder of the link, docs/model.md §6 (None: no hydrodynamic loading).
     pub cylinder: Option<Cylinder>,
 }
 
@@ -82,11 +82,11 @@ pub struct Joint {
     pub armature: f64,
     /// Friction law, eqs. (14)–(17).
     pub friction: Friction,
-    /// Torque limit τ_max (N·m), MODEL.md §7: commands are clipped to ±τ_max.
+    /// Torque limit τ_max (N·m), docs/model.md §7: commands are clipped to ±τ_max.
     pub torque_limit: f64,
-    /// Position limits [lower, upper] (rad), MODEL.md §7.
+    /// Position limits [lower, upper] (rad), docs/model.md §7.
     pub position_limits: [f64; 2],
-    /// Speed above which the state counts as diverged (rad/s), MODEL.md §7.
+    /// Speed above which the state counts as diverged (rad/s), docs/model.md §7.
     pub velocity_limit: f64,
 }
 
@@ -99,17 +99,17 @@ pub struct Model {
     pub joints: Vec<Joint>,
     /// Links, one per joint.
     pub links: Vec<Link>,
-    /// Gravity vector in the base frame (m/s²), MODEL.md §1: (0, 0, −9.7988).
+    /// Gravity vector in the base frame (m/s²), docs/model.md §1: (0, 0, −9.7988).
     pub gravity: Vector3<f64>,
-    /// Water density ρ_w (kg/m³), MODEL.md §1.
+    /// Water density ρ_w (kg/m³), docs/model.md §1.
     pub water_density: f64,
-    /// Uniform water current in the base frame (m/s), MODEL.md §6.
+    /// Uniform water current in the base frame (m/s), docs/model.md §6.
     pub current: Vector3<f64>,
-    /// Time step h (s), MODEL.md §7: 1 kHz.
+    /// Time step h (s), docs/model.md §7: 1 kHz.
     pub dt: f64,
     /// Effects the algorithms include.
     pub effects: Effects,
-    /// Gauss–Legendre points per cylinder (1–8), MODEL.md §6.
+    /// Gauss–Legendre points per cylinder (1–8), docs/model.md §6.
     pub gauss_points: usize,
     /// Per link: Gauss points r_k (link frame) and weights w_k (m), precomputed.
     pub(crate) strips: Vec<Vec<(Vector3<f64>, f64)>>,
@@ -319,7 +319,7 @@ impl Model {
     }
 
     /// Buoyancy-reduced gravity factor of link i: 1 − ρ_w/ρ_arm with buoyancy on, else 1
-    /// (eqs. (19)–(20), MODEL.md §5).
+    /// (eqs. (19)–(20), docs/model.md §5).
     pub fn net_weight_factor(&self, i: usize) -> f64 {
         if self.effects.buoyancy {
             1.0 - self.water_density / self.links[i].density

@@ -1,4 +1,4 @@
-//! The episode [`State`] and the [`Simulator`]: the semi-implicit integrator of MODEL.md §7
+//! The episode [`State`] and the [`Simulator`]: the semi-implicit integrator of docs/model.md §7
 //! with torque clipping, disturbance (§8), temperature schedule (§4) and divergence detection.
 //!
 //! One step at h = model.dt, zero-order hold on the torque:
@@ -17,7 +17,7 @@ use std::sync::Arc;
 /// Integration scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Integrator {
-    /// Semi-implicit in friction, symplectic Euler otherwise (MODEL.md §7, default).
+    /// Semi-implicit in friction, symplectic Euler otherwise (docs/model.md §7, default).
     SemiImplicitEuler,
     /// Classical Runge–Kutta 4 on the full dynamics (explicit: use with small steps or with
     /// friction off; the friction slope reaches 10⁴ N·m·s/rad near 2 rad/s).
@@ -181,14 +181,14 @@ impl Simulator {
         self.last.temperature = kelvin;
         self.last.q_prev.copy_from_slice(self.state.q.as_slice());
         self.last.qd_prev.copy_from_slice(self.state.qd.as_slice());
-        // Torque clipping, MODEL.md §7.
+        // Torque clipping, docs/model.md §7.
         self.last.saturated = false;
         for i in 0..n {
             let lim = model.joints[i].torque_limit;
             self.last.tau_applied[i] = tau[i].clamp(-lim, lim);
             self.last.saturated |= tau[i].abs() > lim;
         }
-        // Disturbance d_k, MODEL.md §8.
+        // Disturbance d_k, docs/model.md §8.
         self.state.disturbance_state.sample(&self.disturbance, t, h, &mut self.state.rng, &mut self.last.disturbance);
         match self.integrator {
             Integrator::SemiImplicitEuler => self.semi_implicit(kelvin)?,

@@ -1,4 +1,4 @@
-//! Finite Fourier-series joint trajectories, eq. (29), with Table 2's coefficients (MODEL.md §9).
+//! Finite Fourier-series joint trajectories, eq. (29), with Table 2's coefficients (docs/model.md §9).
 //!
 //! θ_n(t) = Σ_j [a_{j,n}/(ω_f j) sin(ω_f j t) − b_{j,n}/(ω_f j) cos(ω_f j t)] + q_init(n),
 //! with a, b in rad/s, ω_f in rad/s and q_init in rad.
@@ -21,9 +21,9 @@ pub const TABLE2_B: [[f64; 6]; 5] = [
     [-4.971, 7.308, -1.035, 3.577, 0.603, -6.837],
     [-6.934, -1.322, -6.248, -7.173, 3.457, 0.345],
 ];
-/// Working-point centre q_c (deg), MODEL.md §2.
+/// Working-point centre q_c (deg), docs/model.md §2.
 pub const PAPER_CENTRE_DEG: [f64; 6] = [0.0, 30.0, -60.0, -60.0, -90.0, 0.0];
-/// Base frequency ω_f = 2π·0.1 rad/s (MODEL.md §9).
+/// Base frequency ω_f = 2π·0.1 rad/s (docs/model.md §9).
 pub const PAPER_BASE_FREQUENCY: f64 = 2.0 * std::f64::consts::PI * 0.1;
 
 /// A Fourier trajectory, eq. (29).
@@ -79,12 +79,12 @@ impl FourierTrajectory {
     }
 
     /// The excitation (identification) trajectory: Table 2 as is, κ = 1,
-    /// q_init = q_c + [10, −10, 10, −10, 10, −10]° (MODEL.md §9).
+    /// q_init = q_c + [10, −10, 10, −10, 10, −10]° (docs/model.md §9).
     pub fn paper_excitation() -> Self {
         Self::table2(1.0, [10.0, -10.0, 10.0, -10.0, 10.0, -10.0])
     }
 
-    /// The tracking ("validation") trajectory: κ = 2.5, q_init = q_c (MODEL.md §9).
+    /// The tracking ("validation") trajectory: κ = 2.5, q_init = q_c (docs/model.md §9).
     pub fn paper_tracking() -> Self {
         Self::table2(2.5, [0.0; 6])
     }
@@ -138,7 +138,7 @@ mod tests {
 
     #[test]
     fn excitation_peaks_are_as_model_md_says() {
-        // MODEL.md §9: peak |q̇| ≈ 0.5 rad/s, |q̈| ≤ 1.2 rad/s² at κ = 1; ≈ 1.36 rad/s at κ = 2.5.
+        // docs/model.md §9: peak |q̇| ≈ 0.5 rad/s, |q̈| ≤ 1.2 rad/s² at κ = 1; ≈ 1.36 rad/s at κ = 2.5.
         let ex = FourierTrajectory::paper_excitation();
         let tr = FourierTrajectory::paper_tracking();
         let (mut v1, mut a1, mut v2) = (0.0f64, 0.0f64, 0.0f64);

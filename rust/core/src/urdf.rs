@@ -2,7 +2,7 @@
 //! fixed joints merged into their parent body. Joint origins with rpy, arbitrary axes,
 //! inertial origins with rpy and links without inertial are supported. The arm is in air
 //! unless hydrodynamic options are given; each link's Morison cylinder can be derived from
-//! its cylinder or capsule collision geometry (MODEL.md §6).
+//! its cylinder or capsule collision geometry (docs/model.md §6).
 
 use crate::config::{inertia_tensor, rpy_rotation};
 use crate::error::{Error, Result};

@@ -1,4 +1,4 @@
-//! The physics step allocates nothing on the heap (issue 2 §6): a counting global allocator
+//! The physics step allocates nothing on the heap: a counting global allocator
 //! watches `Simulator::step`, `rnea`, `crba` and `forward_dynamics` after construction.
 
 use std::alloc::{GlobalAlloc, Layout, System};

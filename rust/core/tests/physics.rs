@@ -1,4 +1,4 @@
-//! Physics against closed forms, conservation laws and internal consistency (MODEL.md §5–§7).
+//! Physics against closed forms, conservation laws and internal consistency (docs/model.md §5–§7).
 
 use std::sync::Arc;
 use uwarm_core::*;
@@ -39,7 +39,7 @@ added_mass_coefficient = {ca}
 
 #[test]
 fn drag_torque_of_link_rotating_about_its_end_is_closed_form() {
-    // MODEL.md §6: ½ ρ_w C_D D ω|ω| L⁴/4.
+    // docs/model.md §6: ½ ρ_w C_D D ω|ω| L⁴/4.
     for gauss in [2, 4, 6] {
         let m = single_link(1.2, 1.0, gauss);
         let mut d = Data::new(&m);
@@ -56,7 +56,7 @@ fn drag_torque_of_link_rotating_about_its_end_is_closed_form() {
 
 #[test]
 fn added_inertia_of_link_rotating_about_its_end_is_closed_form() {
-    // MODEL.md §6: ρ_w C_A A L³/3.
+    // docs/model.md §6: ρ_w C_A A L³/3.
     let wet = single_link(1.2, 1.0, 4);
     let dry = wet.with_effects(Effects { added_mass: false, ..wet.effects });
     let (mut dw, mut dd) = (Data::new(&wet), Data::new(&dry));
@@ -71,7 +71,7 @@ fn added_inertia_of_link_rotating_about_its_end_is_closed_form() {
 
 #[test]
 fn buoyancy_scales_hold_torques_by_one_minus_density_ratio() {
-    // MODEL.md §5: g_eff = g (1 − ρ_w/ρ_arm), ρ_arm = 3482.92 for every paper link.
+    // docs/model.md §5: g_eff = g (1 − ρ_w/ρ_arm), ρ_arm = 3482.92 for every paper link.
     let wet = paper_model();
     let dry = wet.with_effects(Effects { buoyancy: false, ..wet.effects });
     let (mut dw, mut dd) = (Data::new(&wet), Data::new(&dry));

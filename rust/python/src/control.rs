@@ -21,7 +21,7 @@ fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<
     PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
-/// An identified dynamic model (paper §4.2, MODEL.md §10): the arm's kinematics and the
+/// An identified dynamic model (paper §4.2, docs/model.md §10): the arm's kinematics and the
 /// identified parameter vector δ̂ (14 per joint, non-base entries zero). Evaluates inverse
 /// dynamics τ̂ = H δ̂ and the mass matrix like an `ArmModel`. Readable TOML on disk.
 #[pyclass(module = "underwater_arm._core")]
@@ -185,7 +185,7 @@ fn true_parameters<'py>(py: Python<'py>, model: &ArmModel) -> Bound<'py, PyArray
     PyArray1::from_vec(py, ident::true_parameters(&model.model, None))
 }
 
-/// Identification data on `trajectory` from `model`'s dry inverse dynamics (MODEL.md §10):
+/// Identification data on `trajectory` from `model`'s dry inverse dynamics (docs/model.md §10):
 /// dict of (samples × dof) arrays "q", "qd", "qdd", "tau".
 #[pyfunction]
 #[pyo3(signature = (model, trajectory, *, duration = 10.0, sample_period = 0.001, temperature = 25.0, torque_noise = None, seed = 0))]
@@ -328,7 +328,7 @@ fn random_tracking_trajectory(seed: u64, max_speed: f64) -> PyResult<FourierTraj
     Ok(FourierTrajectory { inner: ctl::random_tracking_trajectory(seed, max_speed) })
 }
 
-/// A reference controller on the environment's observation (MODEL.md §11): "pid" (P1),
+/// A reference controller on the environment's observation (docs/model.md §11): "pid" (P1),
 /// "rbf_smc" (P2) or "model_compensated_rbf_smc" (P3, needs `identified_model`). Gains from
 /// TOML text (missing keys take the documented defaults). Keeps one internal state per
 /// batch row; a change of batch size resets them.

@@ -61,7 +61,7 @@ fn breakdown_dict<'py>(py: Python<'py>, b: &core::Breakdown) -> PyResult<Bound<'
 
 #[pymethods]
 impl ArmModel {
-    /// The seed paper's arm (MODEL.md §2–§9), from the shipped `paper_arm.toml`.
+    /// The seed paper's arm (docs/model.md §2–§9), from the shipped `paper_arm.toml`.
     #[staticmethod]
     fn paper() -> PyResult<Self> {
         core::model_from_toml_str(core::config::PAPER_ARM_TOML, "paper_arm.toml").map(ArmModel::wrap).map_err(to_py)
@@ -212,7 +212,7 @@ impl ArmModel {
         ArmModel::wrap(self.model.with_effects(e))
     }
 
-    /// The dry model of the identification (MODEL.md §10): no drag, added mass or buoyancy.
+    /// The dry model of the identification (docs/model.md §10): no drag, added mass or buoyancy.
     #[pyo3(signature = (*, friction = true))]
     fn dry(&self, friction: bool) -> Self {
         let e = if friction { Effects::dry() } else { Effects::dry_frictionless() };
@@ -388,7 +388,7 @@ impl ArmModel {
     }
 }
 
-/// A torque disturbance: a sum of components (MODEL.md §8), each with a per-joint scale
+/// A torque disturbance: a sum of components (docs/model.md §8), each with a per-joint scale
 /// (N·m) and mask. Compose with `+`.
 #[pyclass(frozen, module = "underwater_arm._core")]
 #[derive(Clone)]
@@ -472,7 +472,7 @@ impl Disturbance {
     }
 }
 
-/// Joint temperature schedule K(t) (°C), MODEL.md §4.
+/// Joint temperature schedule K(t) (°C), docs/model.md §4.
 #[pyclass(frozen, module = "underwater_arm._core")]
 #[derive(Clone)]
 pub struct TemperatureSchedule {
@@ -544,12 +544,12 @@ impl FourierTrajectory {
         }
         core::FourierTrajectory::new(av, bv, q, base_frequency).map(|inner| FourierTrajectory { inner }).map_err(to_py)
     }
-    /// The tracking trajectory of the paper's §4.2/§5: Table 2 × 2.5, q_init = q_c (MODEL.md §9).
+    /// The tracking trajectory of the paper's §4.2/§5: Table 2 × 2.5, q_init = q_c (docs/model.md §9).
     #[staticmethod]
     fn paper_tracking() -> Self {
         FourierTrajectory { inner: core::FourierTrajectory::paper_tracking() }
     }
-    /// The excitation trajectory: Table 2, q_init = q_c + [10, −10, …]° (MODEL.md §9).
+    /// The excitation trajectory: Table 2, q_init = q_c + [10, −10, …]° (docs/model.md §9).
     #[staticmethod]
     fn paper_excitation() -> Self {
         FourierTrajectory { inner: core::FourierTrajectory::paper_excitation() }
@@ -604,7 +604,7 @@ fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<
     PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
-/// A simulator over an `ArmModel`: the semi-implicit integrator of MODEL.md §7 at the model's
+/// A simulator over an `ArmModel`: the semi-implicit integrator of docs/model.md §7 at the model's
 /// time step, with torque clipping, disturbance and temperature schedule.
 #[pyclass(module = "underwater_arm._core")]
 pub struct Simulator {

@@ -1,5 +1,5 @@
 //! Reference controllers of the paper's §5 as policies on the environment's observation
-//! (MODEL.md §11), a fast path that runs whole episodes in Rust, and tracking metrics.
+//! (docs/model.md §11), a fast path that runs whole episodes in Rust, and tracking metrics.
 //!
 //! Every [`Controller`] sees only the 7n observation of [`crate::observation`] (q, q̇, e, ė,
 //! q_d, q̇_d, q̈_d) and writes a normalised action a = clip(τ_c/τ_max, −1, 1) (COMMON
@@ -28,11 +28,11 @@ pub use smc::{ModelCompensatedRbfSmc, RbfSmc, SmcGains};
 
 use crate::error::{Error, Result};
 
-/// Nominal diagonal inertia M̄ of the paper arm (kg·m²), MODEL.md §11: the scale of P1's
+/// Nominal diagonal inertia M̄ of the paper arm (kg·m²), docs/model.md §11: the scale of P1's
 /// velocity-loop gains and P2's g_nom = 1/M̄.
 pub const PAPER_NOMINAL_INERTIA: [f64; 6] = [25.0, 26.0, 6.0, 3.0, 1.6, 1.3];
 
-/// Torque limits τ_max of the paper arm (N·m), MODEL.md §7 (the action scale of the env).
+/// Torque limits τ_max of the paper arm (N·m), docs/model.md §7 (the action scale of the env).
 pub const PAPER_TORQUE_LIMITS: [f64; 6] = [300.0, 500.0, 300.0, 150.0, 100.0, 60.0];
 
 /// Largest magnitude accepted in an observation entry (rad, rad/s, rad/s²): far beyond any
@@ -95,7 +95,7 @@ pub(crate) fn normalise(tau: f64, limit: f64) -> f64 {
     (tau / limit).clamp(-1.0, 1.0)
 }
 
-/// Boundary-layer saturation sat(x) = clip(x, −1, 1) (replaces sgn in (40), MODEL.md §11).
+/// Boundary-layer saturation sat(x) = clip(x, −1, 1) (replaces sgn in (40), docs/model.md §11).
 #[inline]
 pub(crate) fn sat(x: f64) -> f64 {
     x.clamp(-1.0, 1.0)

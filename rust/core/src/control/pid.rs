@@ -1,4 +1,4 @@
-//! P1: the double-loop PID of the paper's §5 (MODEL.md §11).
+//! P1: the double-loop PID of the paper's §5 (docs/model.md §11).
 //!
 //! Position loop v_cmd = q̇_d + K_pp e + K_ip ∫e + K_dp ė; velocity loop
 //! τ = K_pv e_v + K_iv ∫e_v + K_dv ė_v with e_v = v_cmd − q̇ (ė_v by backward difference).
@@ -9,7 +9,7 @@
 use super::{check_gain, check_io, check_scalar, normalise, parse_toml, read_text, Controller, PAPER_NOMINAL_INERTIA, PAPER_TORQUE_LIMITS};
 use crate::error::Result;
 
-/// Gains of [`Pid`]. Defaults (MODEL.md §11, M̄ = [25, 26, 6, 3, 1.6, 1.3] kg·m²):
+/// Gains of [`Pid`]. Defaults (docs/model.md §11, M̄ = [25, 26, 6, 3, 1.6, 1.3] kg·m²):
 /// K_pp = 10 s⁻¹, K_pv = 40 M̄ N·m·s/rad, K_iv = 400 M̄ N·m/rad, K_ip = K_dp = K_dv = 0,
 /// position-integral limit 0.5 rad/s, τ_max of the paper arm, dt = 1 ms.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -53,7 +53,7 @@ impl Default for PidGains {
 }
 
 impl PidGains {
-    /// The paper's defaults (MODEL.md §11).
+    /// The paper's defaults (docs/model.md §11).
     pub fn paper() -> Self {
         Self::default()
     }
@@ -86,7 +86,7 @@ impl PidGains {
     }
 }
 
-/// P1, the double-loop PID (MODEL.md §11).
+/// P1, the double-loop PID (docs/model.md §11).
 #[derive(Debug, Clone)]
 pub struct Pid {
     /// Gains.

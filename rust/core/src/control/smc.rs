@@ -1,5 +1,5 @@
 //! P2, the RBF-network adaptive sliding-mode controller of eqs. (36)–(45), corrected as
-//! MODEL.md §11 says, and P3, P2 plus identified-model compensation.
+//! docs/model.md §11 says, and P3, P2 plus identified-model compensation.
 //!
 //! Sliding variable (36): s = ė + c e. RBF features (38), with the minus sign the printed
 //! equation lost: h_j = exp(−‖x − c_j‖² / (2b²)), x = [q − q_c; q̇], c_j = ζ_j·𝟙.
@@ -19,7 +19,7 @@ use super::{check_gain, check_io, check_scalar, normalise, parse_toml, read_text
 use crate::error::{Error, Result};
 use crate::ident::IdentifiedDynamics;
 
-/// Gains of [`RbfSmc`] and [`ModelCompensatedRbfSmc`]. Defaults (MODEL.md §11): c = 20 s⁻¹,
+/// Gains of [`RbfSmc`] and [`ModelCompensatedRbfSmc`]. Defaults (docs/model.md §11): c = 20 s⁻¹,
 /// η = 30 rad/s², φ = 0.1 rad/s, γ₁ = 2000, γ₂ = 10⁻³, J = 7 nodes ζ ∈ {−1.5, −1, …, 1.5},
 /// b = 3, M̄ = [25, 26, 6, 3, 1.6, 1.3] kg·m², ĝ band [0.7, 1.5]·g_nom, q_c =
 /// [0, 30, −60, −60, −90, 0]°, |Q̂| ≤ 500 rad/s², τ_max of the paper arm, dt = 1 ms.
@@ -92,7 +92,7 @@ pub(crate) fn merge_defaults<T: serde::Serialize + serde::de::DeserializeOwned>(
 }
 
 impl SmcGains {
-    /// The paper's defaults (MODEL.md §11).
+    /// The paper's defaults (docs/model.md §11).
     pub fn paper() -> Self {
         Self::default()
     }
@@ -197,7 +197,7 @@ impl RbfCore {
     }
 }
 
-/// P2, the RBF-network adaptive sliding-mode controller (MODEL.md §11).
+/// P2, the RBF-network adaptive sliding-mode controller (docs/model.md §11).
 #[derive(Debug, Clone)]
 pub struct RbfSmc {
     /// Gains.
@@ -279,7 +279,7 @@ impl Controller for RbfSmc {
     }
 }
 
-/// P3, P2 plus identified-model compensation (MODEL.md §11). Uses the identified model only.
+/// P3, P2 plus identified-model compensation (docs/model.md §11). Uses the identified model only.
 #[derive(Debug, Clone)]
 pub struct ModelCompensatedRbfSmc {
     /// Gains (γ₂, M̄ and the ĝ band are unused).

@@ -1,4 +1,4 @@
-//! Excitation-trajectory optimisation, eq. (31) (MODEL.md §10): choose the Fourier
+//! Excitation-trajectory optimisation, eq. (31) (docs/model.md §10): choose the Fourier
 //! coefficients of (29) that minimise the condition number of the base regressor, subject to
 //! joint position, velocity and acceleration limits, with a seeded genetic algorithm
 //! (tournament selection, blend crossover, Gaussian mutation, elitism).

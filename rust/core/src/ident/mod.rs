@@ -1,4 +1,4 @@
-//! Dynamic-parameter identification, paper §4.2 and eqs. (26)–(32) (MODEL.md §10).
+//! Dynamic-parameter identification, paper §4.2 and eqs. (26)–(32) (docs/model.md §10).
 //!
 //! 1. [`regressor`]: τ = H(q, q̇, q̈) δ, 14 parameters per joint (eqs. (27)–(28)).
 //! 2. [`base_parameters`]: QR with column pivoting of the stacked regressor Φ; the columns
@@ -31,7 +31,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-/// Rank tolerance of the pivoted QR relative to |r₁₁| (MODEL.md §10).
+/// Rank tolerance of the pivoted QR relative to |r₁₁| (docs/model.md §10).
 pub const RANK_TOLERANCE: f64 = 1e-8;
 
 /// Sampled identification data along a trajectory: positions, velocities, accelerations and
@@ -78,7 +78,7 @@ impl Default for DataOptions {
     }
 }
 
-/// Identification data from the simulator's dry model (MODEL.md §10): the joint torque the
+/// Identification data from the simulator's dry model (docs/model.md §10): the joint torque the
 /// arm needs to follow `traj` exactly (dry inverse dynamics with the thermal friction law at
 /// `opts.temperature`), sampled every `opts.sample_period`, plus optional seeded noise.
 pub fn generate_data(model: &Model, traj: &FourierTrajectory, opts: &DataOptions) -> Result<IdentData> {
@@ -223,7 +223,7 @@ pub fn condition_number(a: &DMatrix<f64>) -> f64 {
     }
 }
 
-/// The 14 identified parameters of one joint/link, eq. (28) (MODEL.md §10), with the names
+/// The 14 identified parameters of one joint/link, eq. (28) (docs/model.md §10), with the names
 /// of [`PARAM_NAMES`] in the file: inertia about the joint frame (kg·m²), first moments
 /// (kg·m), mass (kg), rotor inertia (kg·m²), friction f_c (N·m), f_1 (N·m·s/rad),
 /// f_2 (N·m·s²/rad²). Non-base parameters are 0.
@@ -424,7 +424,7 @@ impl IdentifiedDynamics {
     }
 }
 
-/// Relative RMS error per joint ‖τ_n − τ̂_n‖₂ / ‖τ_n‖₂ (fraction), MODEL.md §10.
+/// Relative RMS error per joint ‖τ_n − τ̂_n‖₂ / ‖τ_n‖₂ (fraction), docs/model.md §10.
 pub fn relative_rms_error(tau: &[f64], tau_hat: &[f64], dof: usize) -> Vec<f64> {
     (0..dof)
         .map(|i| {
@@ -456,7 +456,7 @@ pub fn predict(ident: &mut IdentifiedDynamics, data: &IdentData) -> Result<Vec<f
 /// Options of [`identify`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct IdentOptions {
-    /// ε of the friction columns' smooth sign (rad/s); default 0.02 (MODEL.md §4), 0 = sgn.
+    /// ε of the friction columns' smooth sign (rad/s); default 0.02 (docs/model.md §4), 0 = sgn.
     pub sign_epsilon: f64,
     /// Use every `stride`-th sample in the least squares (default 1: all of 1 kHz).
     pub stride: usize,
@@ -521,7 +521,7 @@ pub fn identify(kinematics_of: &Model, data: &IdentData, opts: &IdentOptions) ->
 }
 
 /// Validate `ident` on `data` (typically the tracking trajectory, dry): relative RMS error per
-/// joint (fraction), MODEL.md §10.
+/// joint (fraction), docs/model.md §10.
 pub fn validate(ident: &IdentifiedModel, data: &IdentData) -> Result<Vec<f64>> {
     let mut d = IdentifiedDynamics::new(ident.clone())?;
     let pred = predict(&mut d, data)?;
@@ -530,7 +530,7 @@ pub fn validate(ident: &IdentifiedModel, data: &IdentData) -> Result<Vec<f64>> {
 
 /// Amplitude scale κ of the excitation trajectory used by [`paper_identification`].
 ///
-/// MODEL.md §9 says κ = 1 (Table 2 as is). At κ = 1 the excitation reaches only 0.5 rad/s, so
+/// docs/model.md §9 says κ = 1 (Table 2 as is). At κ = 1 the excitation reaches only 0.5 rad/s, so
 /// the high-speed part of the friction law (|q̇|^δ, δ ≈ 6–9) is extrapolated on the tracking
 /// trajectory (1.36 rad/s) and joints 4–5 miss the paper's validation figures (1.94 % vs
 /// 1.79 %, 6.29 % vs 5.16 %). Criterion (31) prefers larger amplitudes: cond(Φ_b) falls from

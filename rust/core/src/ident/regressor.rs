@@ -1,11 +1,11 @@
-//! The inverse-dynamics regressor H(q, q̇, q̈) of eqs. (27)–(28) (MODEL.md §10) and the
+//! The inverse-dynamics regressor H(q, q̇, q̈) of eqs. (27)–(28) (docs/model.md §10) and the
 //! parameter-linear Newton–Euler pass that evaluates H·δ without forming H.
 //!
 //! Per joint n the 14 parameters are
 //! δ_n = [XX, XY, XZ, YY, YZ, ZZ (inertia about frame n's origin, frame n axes),
 //! mX, mY, mZ (first moments m·c), m, I_motor, f_c, f_1, f_2], 84 for six joints.
 //! The friction columns are (26)'s approximation f_c sgn(q̇) + f_1 q̇ + f_2 q̇|q̇|; "sgn" is
-//! the smooth tanh(q̇/ε) when ε > 0 (the simulator's own regularisation, MODEL.md §4) and the
+//! the smooth tanh(q̇/ε) when ε > 0 (the simulator's own regularisation, docs/model.md §4) and the
 //! discontinuous sign when ε = 0.
 //!
 //! The model is dry (no water): gravity acts on the full mass (the identification runs
@@ -15,7 +15,7 @@ use crate::dynamics::axis_rotation;
 use crate::model::Model;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
-/// Parameters per joint in the regressor (MODEL.md §10).
+/// Parameters per joint in the regressor (docs/model.md §10).
 pub const PARAMS_PER_JOINT: usize = 14;
 
 /// Names of the 14 per-joint parameters, in regressor order.
@@ -32,7 +32,7 @@ pub struct Kinematics {
     pub placement_translation: Vec<[f64; 3]>,
     /// Per joint: unit rotation axis in the joint frame.
     pub axis: Vec<[f64; 3]>,
-    /// Gravity in the base frame (m/s²), MODEL.md §1.
+    /// Gravity in the base frame (m/s²), docs/model.md §1.
     pub gravity: [f64; 3],
     /// ε of the smooth sign in the friction columns (rad/s); 0 = discontinuous sgn.
     pub sign_epsilon: f64,
@@ -245,7 +245,7 @@ impl RegressorWorkspace {
     }
 }
 
-/// The true parameter vector δ (14 per joint) of a model's rigid body and rotor, MODEL.md §3,
+/// The true parameter vector δ (14 per joint) of a model's rigid body and rotor, docs/model.md §3,
 /// with the friction entries set to `friction` (per joint [f_c, f_1, f_2]) or zero.
 pub fn true_parameters(model: &Model, friction: Option<&[[f64; 3]]>) -> Vec<f64> {
     let mut d = Vec::with_capacity(PARAMS_PER_JOINT * model.dof());

@@ -99,7 +99,7 @@ fn paper_identification_counts_and_validation() {
     eprintln!("cond: {}", m.condition_number);
     eprintln!("fit: {:?}", m.fit_error);
     eprintln!("validation: {:?}", m.validation_error);
-    // MODEL.md §10: 58 base parameters for this kinematics (36 inertial + 4 rotor + 18 friction).
+    // docs/model.md §10: 58 base parameters for this kinematics (36 inertial + 4 rotor + 18 friction).
     assert_eq!(m.base_parameters.len(), 58);
     let paper = [0.0566, 0.0774, 0.0997, 0.0179, 0.0516, 0.0129];
     for i in 0..6 {
