@@ -41,14 +41,75 @@ def test_p3_chatters_less_than_p2_on_joints_1_to_3(results):
         assert np.all(results["P3"][k]["chattering"][:3] < results["P2"][k]["chattering"][:3])
 
 
-def test_fast_path_equals_predict_loop_bit_for_bit():
+# Scenario options of the envs: the fast path runs every one of them (one episode engine).
+SCENARIOS = [
+    {},
+    {"trajectory": "random", "domain_randomization": {"mass": (0.9, 1.1), "friction": (0.8, 1.2), "drag": (0.8, 1.2),
+                                                      "added_mass": (0.9, 1.1), "current": 0.1},
+     "observation_noise": 1e-4, "preview": 3, "frame_skip": 2},
+    {"disturbance": "ou", "disturbance_scale": 2.0, "temperature": 30.0, "preview": 2, "preview_interval": 0.05},
+]
+
+
+def _predict_loop(pol, env, seed, steps):
+    """The plain Gymnasium predict loop (what any user writes), recording info."""
+    obs, _ = env.reset(seed=seed)
+    pol.reset()
+    errs, taus, acts = [], [], []
+    for k in range(steps):
+        a, _ = pol.predict(obs, episode_start=np.array([k == 0]))
+        obs, _, term, trunc, info = env.step(a)
+        errs.append(info["tracking_error"])
+        taus.append(info["tau"])
+        acts.append(a)
+        if term or trunc:
+            break
+    return np.array(errs), np.array(taus), np.array(acts)
+
+
+@pytest.mark.parametrize("scenario", range(len(SCENARIOS)))
+def test_fast_path_equals_gymnasium_predict_loop_bit_for_bit(scenario):
+    import gymnasium as gym
+
+    kw = SCENARIOS[scenario]
+    fs = kw.get("frame_skip", 1)
+    steps = 600 // fs
     for P in (PID, RBFSMC, ModelCompensatedRBFSMC):
-        pol = P.paper()
-        fast = pol.run_episodes([7], steps=1500)[0]
-        slow = ua.evaluation.paper_loop(pol, 7, steps=1500)
-        assert np.array_equal(fast["errors"], slow["errors"])
-        assert np.array_equal(fast["torques"], slow["torques"])
-        assert fast["max_error"] == slow["max_error"]
+        pol = P(gains={"dt": 1e-3 * fs})
+        fast = pol.run_episodes([7], steps=steps, **kw)[0]
+        env = gym.make("UnderwaterArm-v0", **kw)
+        e, t, a = _predict_loop(P(gains={"dt": 1e-3 * fs}), env, 7, steps)
+        env.close()
+        assert fast["steps"] == steps == len(e) and fast["truncated"] and not fast["terminated"]
+        assert np.array_equal(fast["errors"], e), (P, kw)
+        assert np.array_equal(fast["torques"], t), (P, kw)
+        assert np.array_equal(fast["actions"], a), (P, kw)
+        fresh = P(gains={"dt": 1e-3 * fs})
+        slow = ua.evaluate(lambda o: fresh(o), seeds=[7], steps=steps, record=True, **kw)[0]
+        assert np.array_equal(slow["errors"], fast["errors"]) and slow["max_error"] == fast["max_error"]
+
+
+def test_fast_path_reproduces_the_leaderboard_episodes():
+    # The classical entries of v1/paper were scored through the env (the paper policies,
+    # `uwarm evaluate --policy pid` etc.); the fast path on the same episodes gives the same
+    # per-episode metrics exactly.
+    import json
+    import pathlib
+
+    from underwater_arm.benchmark import metrics as bm
+
+    root = pathlib.Path(__file__).resolve().parent.parent / "leaderboard" / "results"
+    lim = ua.ArmModel.paper().torque_limits
+    for entry, P in (("P1-double-loop-PID", PID), ("P2-RBF-adaptive-sliding-mode", RBFSMC),
+                     ("P3-RBF-SMC-identified-model", ModelCompensatedRBFSMC)):
+        res = json.loads((root / f"{entry}_v1_paper.json").read_text())
+        eps = [e for e in res["episodes"] if e["seed"] is not None][:2]
+        fast = P.paper().run_episodes([e["seed"] for e in eps])
+        for e, f in zip(eps, fast):
+            m = bm.episode_metrics(f["errors"], f["torques"], lim, terminated=f["terminated"], truncated=f["truncated"])
+            assert f["steps"] == e["steps"]
+            for key in ("rms_error", "max_error", "rms_error_per_joint", "chattering_index", "rms_torque"):
+                assert m[key] == e[key], (entry, key)
 
 
 def test_parallel_batch_equals_single_episodes():
@@ -112,6 +173,8 @@ class _TinyEnv:
 
 
 def test_env_loop_matches_fast_path():
+    # An independent env written over the bare simulator (reset on the trajectory, τ = a ⊙ τ_max,
+    # obs at the new time) gives the fast path's episode bit for bit.
     env_r = ua.evaluate(RBFSMC.paper(), env=_TinyEnv(300), seeds=[2, 3], record=True)
     fast = RBFSMC.paper().run_episodes([2, 3], steps=300)
     for e, f in zip(env_r, fast):
@@ -240,20 +303,6 @@ def _registered_env_ids():
 
 ENV_IDS = _registered_env_ids()
 needs_envs = pytest.mark.skipif(not ENV_IDS, reason="underwater_arm.envs not installed yet")
-
-
-@needs_envs
-def test_fast_path_equals_the_registered_paper_env_bit_for_bit():
-    # COMMON episode timing: the env's predict loop and the Rust fast path are the same episode.
-    import gymnasium as gym
-
-    for P in (PID, RBFSMC, ModelCompensatedRBFSMC):
-        env = gym.make("UnderwaterArm-v0")
-        e = ua.evaluate(P.paper(), env=env, seeds=[5], record=True, max_steps=2000)[0]
-        f = P.paper().run_episodes([5], steps=2000)[0]
-        env.close()
-        assert np.array_equal(e["errors"], f["errors"]), P
-        assert np.array_equal(e["torques"], f["torques"]), P
 
 
 @needs_envs

@@ -18,7 +18,8 @@ use uwarm_core::error::{check_len, check_vec};
 use uwarm_core::observation::{base_len, write_observation};
 use uwarm_core::{Effects, Error, FourierTrajectory, Model, Result, Simulator};
 
-/// XOR applied to an episode seed to seed its scenario stream (COMMON contract).
+/// XOR applied to an episode seed to seed its scenario stream (random trajectory, domain
+/// randomisation, observation noise); the physics stream is seeded with the seed itself.
 pub const SCENARIO_STREAM_XOR: u64 = 0x9E37_79B9_7F4A_7C15;
 /// XOR applied to an explicit seed to seed the chain of later episodes' seeds.
 pub const SEED_CHAIN_XOR: u64 = 0xD1B5_4A32_D192_ED03;
@@ -134,6 +135,8 @@ pub struct Env {
     wet_tau: Vec<f64>,
     /// The last step's info.
     pub info: StepInfo,
+    /// The simulator's message if the last step diverged.
+    divergence: Option<String>,
 }
 
 impl Env {
@@ -215,6 +218,7 @@ impl Env {
             obs_dim,
             compute_hydrodynamics: true,
             info: StepInfo::new(n),
+            divergence: None,
         })
     }
 
@@ -274,6 +278,10 @@ impl Env {
     /// Simulation time (s).
     pub fn time(&self) -> f64 {
         self.sim.state.time
+    }
+    /// The simulator's divergence message, if the last step diverged.
+    pub fn divergence(&self) -> Option<&str> {
+        self.divergence.as_deref()
     }
     /// Joint temperature now (°C) (not observed).
     pub fn temperature(&self) -> f64 {
@@ -362,6 +370,7 @@ impl Env {
             *t = a * m;
         }
         self.info.clear();
+        self.divergence = None;
         let mut done = 0usize;
         let mut diverged = false;
         let mut violated = false;
@@ -382,8 +391,9 @@ impl Env {
                         break;
                     }
                 }
-                Err(Error::Divergence { .. }) | Err(Error::NotPositiveDefinite { .. }) => {
+                Err(e @ (Error::Divergence { .. } | Error::NotPositiveDefinite { .. })) => {
                     diverged = true;
+                    self.divergence = Some(e.to_string());
                     let rec = &self.sim.last;
                     for i in 0..n {
                         self.info.tau[i] += rec.tau_applied[i];

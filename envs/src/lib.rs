@@ -7,7 +7,9 @@
 //! dense reward, termination (divergence, joint-limit violation, docs/model.md §7), observation
 //! noise, domain randomisation ([`DomainRandomization`]) and a batched env ([`BatchEnv`])
 //! that steps N envs in one call on a rayon pool with Gymnasium's NEXT_STEP autoreset,
-//! bit-identical to N single envs for any thread count.
+//! bit-identical to N single envs for any thread count. It is the only episode engine: the
+//! controllers' fast path ([`run_episode`], [`run_episodes`]) runs a
+//! `uwarm_core::control::Controller` on an [`Env`].
 //!
 //! # Examples
 //! ```
@@ -25,10 +27,14 @@
 pub mod batch;
 pub mod config;
 pub mod env;
+pub mod episode;
 
 pub use batch::{BatchEnv, BatchOut};
 pub use config::{DomainRandomization, PreviewConfig, RandomFourier, RewardConfig, ScenarioConfig, TrajectorySource};
+pub use episode::{metrics, random_tracking_trajectory, run_episode, run_episodes, Episode, Metrics};
 pub use env::{Env, Status, StepInfo, StepResult, OBSERVATION_BOUNDS, SCENARIO_STREAM_XOR, SEED_CHAIN_XOR};
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_episode;

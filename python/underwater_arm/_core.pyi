@@ -231,14 +231,10 @@ class Controller:
     def run_episodes(
         self,
         seeds: Sequence[int],
+        model: ArmModel,
         *,
-        model: ArmModel | None = None,
-        trajectory: FourierTrajectory | None = None,
-        disturbance: Disturbance | None = None,
-        temperature: TemperatureSchedule | None = None,
-        steps: int = 10000,
-        frame_skip: int = 1,
         record: bool = True,
+        **scenario: Any,
     ) -> list[dict[str, Any]]: ...
 
 def regressor(model: ArmModel, q: _Vec, qd: _Vec, qdd: _Vec, sign_epsilon: float = 0.02) -> _F64: ...

@@ -10,17 +10,18 @@ Metrics per episode (docs/model.md §11–§12):
   |a_i| ≥ 1 (the command reached the torque limit);
 - ``steps`` and ``diverged`` (None, or a message if the simulation diverged).
 
-Three ways to run:
+Three ways to run, all on the environments' one episode engine:
 
-1. ``env=None`` and one of our policies (:mod:`underwater_arm.policies`): the Rust fast path on
-   the paper scenario ("UnderwaterArm-v0": paper arm in water, tracking trajectory,
-   σ = [5, 20, 15, 10, 8, 5] N·m noise, 15 → 35 °C, 10 000 steps of 1 ms), or on the
-   scenario given by the keywords ``model``, ``trajectory``, ``disturbance``, ``temperature``,
-   ``steps``, ``frame_skip``.
+1. ``env=None`` and one of our policies (:mod:`underwater_arm.policies`): the Rust fast path
+   (:meth:`~underwater_arm.policies.Policy.run_episodes`) on the paper scenario
+   ("UnderwaterArm-v0": paper arm in water, tracking trajectory, σ = [5, 20, 15, 10, 8, 5] N·m
+   noise, 15 → 35 °C, 10 000 steps of 1 ms), or on the scenario given by the env's keywords
+   (``model``, ``trajectory``, ``disturbance``, ``temperature``, ``frame_skip``,
+   ``observation_noise``, ``domain_randomization``, ``preview``, …; ``steps`` caps the
+   episode).
 2. ``env=None`` and any other policy (a callable obs → action, or an object with SB3's
-   ``predict``): a Python loop over the core simulator with the same scenario and exactly
-   the environments' episode timing (reset on the trajectory, τ = a ⊙ τ_max, obs at the new
-   time), so the result equals the fast path bit for bit for our policies.
+   ``predict``): the Python loop of 3. over ``UnderwaterArmEnv(**scenario)``, the same
+   episode as the fast path bit for bit for our policies.
 3. ``env`` given (a Gymnasium env, not vectorised): ``reset(seed=s)``, step until terminated
    or truncated, errors from ``info["tracking_error"]`` (else the obs' e block), torques from
    ``info["tau"]``.
@@ -33,10 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
 from .policies import Policy
 
-__all__ = ["evaluate", "episode_metrics", "paper_loop"]
+__all__ = ["evaluate", "episode_metrics"]
 
 
 def episode_metrics(errors: np.ndarray, torques: np.ndarray, actions: np.ndarray | None = None) -> dict[str, Any]:
@@ -80,60 +80,6 @@ def _action_fn(policy: Any) -> tuple[Callable[[np.ndarray, bool], np.ndarray], C
     raise TypeError(f"policy {policy!r}: expected a callable obs → action, an object with predict(), or an underwater_arm policy")
 
 
-def paper_loop(policy: Any, seed: int = 0, *, model: Any = None, trajectory: Any = None, disturbance: Any = None,
-               temperature: Any = None, steps: int = 10_000, frame_skip: int = 1, record: bool = True) -> dict[str, Any]:
-    """One episode of any policy on the core simulator with the environments' timing
-    (COMMON contract): reset(seed, q_d(0), q̇_d(0)); each step τ = a ⊙ τ_max for
-    ``frame_skip`` simulator steps; obs from the new state and the reference at ``sim.time``."""
-    model = model or _core.ArmModel.paper()
-    traj = trajectory or _core.FourierTrajectory.paper_tracking()
-    dist = disturbance or _core.Disturbance.paper()
-    temp = temperature or _core.TemperatureSchedule.linear(15.0, 35.0, 10.0)
-    act, reset = _action_fn(policy)
-    sim = _core.Simulator(model, disturbance=dist, temperature=temp)
-    lim = np.asarray(model.torque_limits)
-    n = model.dof
-    qd0, vd0, ad0 = traj(0.0)
-    sim.reset(seed, qd0, vd0)
-    reset()
-
-    def obs_of(qr, vr, ar) -> np.ndarray:
-        q, v = sim.q, sim.qd
-        return np.concatenate([q, v, qr - q, vr - v, qr, vr, ar])
-
-    obs = obs_of(qd0, vd0, ad0)
-    errs, taus, acts = [], [], []
-    diverged = None
-    for k in range(steps):
-        a = np.asarray(act(obs, k == 0), dtype=np.float64).reshape(n)
-        tau = a * lim
-        try:
-            for _ in range(frame_skip):
-                sim.step(tau)
-        except _core_divergence() as e:  # noqa: PERF203
-            diverged = str(e)
-            break
-        qr, vr, ar = traj(sim.time)
-        obs = obs_of(qr, vr, ar)
-        errs.append(obs[2 * n:3 * n])
-        taus.append(sim.tau_applied)
-        acts.append(a)
-    errors = np.array(errs).reshape(-1, n)
-    torques = np.array(taus).reshape(-1, n)
-    actions = np.array(acts).reshape(-1, n)
-    out = episode_metrics(errors, torques, actions)
-    out["diverged"] = diverged
-    if record:
-        out.update(errors=errors, torques=torques, actions=actions)
-    return out
-
-
-def _core_divergence():
-    from .errors import DivergenceError
-
-    return DivergenceError
-
-
 def _env_loop(policy: Any, env: Any, seed: int, record: bool, max_steps: int | None) -> dict[str, Any]:
     act, reset = _action_fn(policy)
     obs, info = env.reset(seed=int(seed))
@@ -156,7 +102,8 @@ def _env_loop(policy: Any, env: Any, seed: int, record: bool, max_steps: int | N
             break
     errors, torques, actions = np.array(errs), np.array(taus), np.array(acts)
     out = episode_metrics(errors, torques, actions)
-    out["diverged"] = info.get("diverged") if isinstance(info, dict) else None
+    core = getattr(getattr(env, "unwrapped", env), "_core", None)
+    out["diverged"] = "diverged" if bool(getattr(core, "diverged", False)) else None
     if record:
         out.update(errors=errors, torques=torques, actions=actions)
     return out
@@ -189,7 +136,9 @@ def evaluate(policy: Any, env: Any = None, seeds: Iterable[int] = (0,), *, suite
         if bad:
             raise TypeError(f"evaluate(suite=...) got unexpected keyword argument(s) {sorted(bad)}; allowed: {sorted(run_kw)}")
         return run_suite(policy, suite, progress=True if progress is None else bool(progress), **scenario)
-    allowed = {"model", "trajectory", "disturbance", "temperature", "steps", "frame_skip"}
+    from .envs._util import SCENARIO_KEYWORDS
+
+    allowed = set(SCENARIO_KEYWORDS) | {"steps"}
     bad = set(scenario) - allowed
     if bad:
         raise TypeError(f"evaluate() got unexpected keyword argument(s) {sorted(bad)}; scenario keywords are {sorted(allowed)}")
@@ -206,5 +155,15 @@ def evaluate(policy: Any, env: Any = None, seeds: Iterable[int] = (0,), *, suite
 
         it = tqdm(seeds, desc="evaluate", unit="episode")
     if env is None:
-        return [paper_loop(policy, s, record=record, **scenario) for s in it]
+        from .envs import UnderwaterArmEnv
+
+        _action_fn(policy)  # a TypeError for an unsupported policy before the env is built
+        steps = scenario.pop("steps", None)
+        if steps is not None:
+            scenario["max_episode_steps"] = steps
+        own = UnderwaterArmEnv(**scenario)
+        try:
+            return [_env_loop(policy, own, s, record, None) for s in it]
+        finally:
+            own.close()
     return [_env_loop(policy, env, s, record, max_steps) for s in it]

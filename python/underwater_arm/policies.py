@@ -132,14 +132,22 @@ class Policy:
         """obs → action (same as ``predict(obs)[0]``)."""
         return self.predict(observation)[0]
 
-    def run_episodes(self, seeds: Sequence[int] = (0,), *, record: bool = True, **scenario: Any) -> list[dict]:
-        """The fast path: whole episodes in Rust, one fresh copy of the policy per seed (its
-        current state is not touched). Scenario keywords (default: the paper scenario,
-        "UnderwaterArm-v0"): ``model`` (ArmModel), ``trajectory`` (FourierTrajectory),
-        ``disturbance``, ``temperature`` (TemperatureSchedule), ``steps``, ``frame_skip``.
-        The gains' ``dt`` must equal the control period dt × frame_skip (else
-        InvalidParameterError). Returns per-episode dicts (see :func:`underwater_arm.evaluate`)."""
-        return self._core.run_episodes([int(s) for s in seeds], record=record, **scenario)
+    def run_episodes(self, seeds: Sequence[int] = (0,), *, record: bool = True, steps: int | None = None,
+                     **scenario: Any) -> list[dict]:
+        """The fast path: whole episodes in Rust on the environments' engine, one fresh copy of
+        the policy and of the env per seed (the policy's current state is not touched),
+        parallel over seeds. Each episode is exactly the Gymnasium loop ``obs = env.reset(seed);
+        obs, … = env.step(policy.predict(obs))`` until termination or truncation, bit for bit.
+        Scenario keywords: those of ``gymnasium.make("UnderwaterArm-v0", ...)`` (default: the
+        paper scenario), e.g. ``model``, ``trajectory``, ``disturbance``, ``temperature``,
+        ``frame_skip``, ``observation_noise``, ``domain_randomization``, ``preview``;
+        ``steps`` caps the episode (alias of ``max_episode_steps``). The gains' ``dt`` must
+        equal the control period dt × frame_skip (else InvalidParameterError). Returns
+        per-episode dicts (see :func:`underwater_arm.evaluate`)."""
+        from .envs._util import scenario_kwargs
+
+        model, kw = scenario_kwargs("run_episodes()", steps=steps, **scenario)
+        return self._core.run_episodes(seeds, model, record=record, **kw)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(dof={self.dof})"

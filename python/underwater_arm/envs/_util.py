@@ -66,6 +66,38 @@ def core_kwargs(model: ArmModel, **kw: Any) -> dict[str, Any]:
     return out
 
 
+#: The scenario keywords of the environments (``UnderwaterArmEnv`` without the rendering ones),
+#: also taken by the controllers' fast path (``Policy.run_episodes``, ``evaluate(env=None)``).
+SCENARIO_KEYWORDS = (
+    "model", "frame_skip", "control_period", "episode_duration", "trajectory", "disturbance",
+    "disturbance_scale", "disturbance_params", "temperature", "hydrodynamics", "buoyancy",
+    "friction", "current", "observation_noise", "domain_randomization", "preview",
+    "preview_interval", "tracking_weight", "effort_weight", "terminate_on_joint_limit",
+    "max_episode_steps", "hydrodynamic_info",
+)
+
+
+def scenario_kwargs(where: str, steps: Any = None, **scenario: Any) -> tuple[ArmModel, dict[str, Any]]:
+    """(model, keyword arguments of the Rust env) for the scenario keywords of the envs
+    (defaults: the paper scenario of ``UnderwaterArm-v0``); ``steps`` is an alias of
+    ``max_episode_steps``. Unknown keywords raise TypeError naming ``where``."""
+    bad = set(scenario) - set(SCENARIO_KEYWORDS)
+    if bad:
+        raise TypeError(f"{where} got unexpected keyword argument(s) {sorted(bad)}; "
+                        f"scenario keywords are {sorted(SCENARIO_KEYWORDS + ('steps',))}")
+    if steps is not None:
+        if scenario.get("max_episode_steps") is not None:
+            raise errors.InvalidParameterError(
+                f"steps = {steps!r} and max_episode_steps = {scenario['max_episode_steps']!r}: give one of them, not both")
+        scenario["max_episode_steps"] = steps
+    full: dict[str, Any] = {k: None for k in SCENARIO_KEYWORDS}
+    full["disturbance"] = "gaussian"
+    full["hydrodynamic_info"] = True
+    full.update(scenario)
+    model = resolve_model(full.pop("model"))
+    return model, core_kwargs(model, **full)
+
+
 def reset_trajectory(options: dict[str, Any] | None) -> Any:
     """The trajectory of ``reset(options={"trajectory": ...})`` (or None)."""
     if options is None:

@@ -57,11 +57,12 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
     ``observation_noise`` the observation carries additive Gaussian noise (the reward does not).
 
     ## Rewards
-    r = reward_tracking + reward_effort, both in ``info``:
-    - reward_tracking = −Σ_i w_i e_i² with e after the step and w_i = ``tracking_weight``
-      (default 10 rad⁻²); on a termination it also pays ``termination_cost`` · Σ_i w_i (default
-      1 rad²) for every step left in the episode, so that ending early never pays;
-    - reward_effort = −c Σ_i clip(a_i, −1, 1)², c = ``effort_weight`` (default 10⁻³).
+    r = 1 / (1 + p) ∈ (0, 1] with the penalty p = Σ_i w_i e_i² + c Σ_i clip(a_i, −1, 1)² (e after
+    the step, w_i = ``tracking_weight``, default 10 rad⁻²; c = ``effort_weight``, default 10⁻³);
+    a terminating step pays r = 0 and ends the episode. Every step of tracking, however bad,
+    pays more than 0, so crashing early never beats tracking badly (for any discount).
+    ``info`` keeps the penalty terms: reward_tracking = −Σ_i w_i e_i², reward_effort =
+    −c Σ_i clip(a_i, −1, 1)², so r = 1 / (1 − reward_tracking − reward_effort) (0 on termination).
 
     ## Starting State
     On the reference trajectory: q(0) = q_d(0), q̇(0) = q̇_d(0) (so e = ė = 0), t = 0,
@@ -109,7 +110,6 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
     | preview_interval | 0.01 | s between them |
     | tracking_weight | 10 | w_i, rad⁻² (one value or per joint) |
     | effort_weight | 1e-3 | c |
-    | termination_cost | 1.0 | rad² per joint per remaining step on termination |
     | terminate_on_joint_limit | True | terminate when a joint leaves its limits |
     | max_episode_steps | None | extra cap on the episode's steps |
     | hydrodynamic_info | True | compute info["hydrodynamic_torque"] (one more inverse-dynamics pass per simulator step, about 1–2 µs); False drops the key |
@@ -146,7 +146,6 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         preview_interval: float | None = None,
         tracking_weight: Any = None,
         effort_weight: float | None = None,
-        termination_cost: float | None = None,
         terminate_on_joint_limit: bool | None = None,
         max_episode_steps: int | None = None,
         hydrodynamic_info: bool = True,
@@ -161,7 +160,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
             friction=friction, current=current, observation_noise=observation_noise,
             domain_randomization=domain_randomization, preview=preview,
             preview_interval=preview_interval, tracking_weight=tracking_weight,
-            effort_weight=effort_weight, termination_cost=termination_cost,
+            effort_weight=effort_weight,
             terminate_on_joint_limit=terminate_on_joint_limit, max_episode_steps=max_episode_steps,
             hydrodynamic_info=hydrodynamic_info,
         )

@@ -57,7 +57,6 @@ class UnderwaterArmVectorEnv(VectorEnv):
         preview_interval: float | None = None,
         tracking_weight: Any = None,
         effort_weight: float | None = None,
-        termination_cost: float | None = None,
         terminate_on_joint_limit: bool | None = None,
         max_episode_steps: int | None = None,
         hydrodynamic_info: bool = True,
@@ -78,7 +77,7 @@ class UnderwaterArmVectorEnv(VectorEnv):
             hydrodynamics=hydrodynamics, buoyancy=buoyancy, friction=friction, current=current,
             observation_noise=observation_noise, domain_randomization=domain_randomization,
             preview=preview, preview_interval=preview_interval, tracking_weight=tracking_weight,
-            effort_weight=effort_weight, termination_cost=termination_cost,
+            effort_weight=effort_weight,
             terminate_on_joint_limit=terminate_on_joint_limit, max_episode_steps=max_episode_steps,
             hydrodynamic_info=hydrodynamic_info,
         )

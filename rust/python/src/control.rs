@@ -3,11 +3,10 @@
 
 use crate::convert::{self, matrix, vec_n};
 use crate::errors::{invalid, to_py};
-use crate::{ArmModel, Disturbance, FourierTrajectory, TemperatureSchedule};
+use crate::{ArmModel, FourierTrajectory};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 use std::sync::Arc;
 use uwarm_core::control as ctl;
 use uwarm_core::ident;
@@ -325,7 +324,7 @@ fn random_tracking_trajectory(seed: u64, max_speed: f64) -> PyResult<FourierTraj
     if !(max_speed > 0.0 && max_speed.is_finite()) {
         return Err(invalid("max_speed", max_speed.to_string(), "a finite speed > 0 rad/s"));
     }
-    Ok(FourierTrajectory { inner: ctl::random_tracking_trajectory(seed, max_speed) })
+    Ok(FourierTrajectory { inner: uwarm_envs::random_tracking_trajectory(seed, max_speed) })
 }
 
 /// A reference controller on the environment's observation (docs/model.md §11): "pid" (P1),
@@ -367,11 +366,13 @@ fn build(kind: &str, gains: Option<&str>, model: Option<&IdentifiedModel>) -> Py
     }
 }
 
-fn episode_dict<'py>(py: Python<'py>, e: &ctl::Episode, keep: bool) -> PyResult<Bound<'py, PyDict>> {
+fn episode_dict<'py>(py: Python<'py>, e: &uwarm_envs::Episode, keep: bool) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let m = &e.metrics;
     d.set_item("steps", e.steps)?;
     d.set_item("diverged", e.diverged.clone())?;
+    d.set_item("terminated", e.terminated)?;
+    d.set_item("truncated", e.truncated)?;
     d.set_item("rms_error", m.rms_error)?;
     d.set_item("max_error", m.max_error)?;
     d.set_item("rms_error_joint", PyArray1::from_slice(py, &m.rms_error_joint))?;
@@ -470,56 +471,28 @@ impl Controller {
         self.instances[0].act(&v, &mut out).map_err(to_py)?;
         Ok(PyArray1::from_vec(py, out))
     }
-    /// Run whole episodes in Rust (GIL released, one fresh controller per seed, parallel over
-    /// seeds, results identical to sequential runs). Scenario: the paper's unless overridden
-    /// (`model`, `trajectory`, `disturbance`, `temperature`, `steps`, `frame_skip`). Returns a
-    /// list of dicts of metrics (and per-step "errors", "torques", "actions" if `record`).
-    #[pyo3(signature = (seeds, *, model = None, trajectory = None, disturbance = None, temperature = None, steps = 10000, frame_skip = 1, record = true))]
-    #[allow(clippy::too_many_arguments)]
+    /// Run whole episodes in Rust on the env's engine (GIL released, one fresh controller and
+    /// env per seed, parallel over seeds, results identical to sequential runs): exactly the
+    /// Gymnasium loop over `_Env(model, **kwargs)` (every scenario keyword of the env), until
+    /// it terminates or truncates. Returns a list of dicts of metrics (and per-step "errors",
+    /// "torques", "actions" if `record`).
+    #[pyo3(signature = (seeds, model, *, record = true, **kwargs))]
     fn run_episodes<'py>(
         &self,
         py: Python<'py>,
-        seeds: Vec<u64>,
-        model: Option<PyRef<'py, ArmModel>>,
-        trajectory: Option<PyRef<'py, FourierTrajectory>>,
-        disturbance: Option<PyRef<'py, Disturbance>>,
-        temperature: Option<PyRef<'py, TemperatureSchedule>>,
-        steps: usize,
-        frame_skip: usize,
+        seeds: &Bound<'py, PyAny>,
+        model: &Bound<'py, ArmModel>,
         record: bool,
+        kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyList>> {
-        let mut sc = ctl::Scenario::paper();
-        if let Some(m) = model {
-            sc.model = m.model.clone();
-        }
-        if let Some(t) = trajectory {
-            sc.trajectory = t.inner.clone();
-        }
-        if let Some(d) = disturbance {
-            sc.disturbance = d.inner.clone();
-        }
-        if let Some(t) = temperature {
-            sc.temperature = t.inner;
-        }
-        if frame_skip == 0 {
-            return Err(invalid("frame_skip", "0".into(), "≥ 1"));
-        }
-        sc.steps = steps;
-        sc.frame_skip = frame_skip;
+        let seeds = crate::env::seed_list(seeds, "seeds")?;
+        let mut env = crate::env::make_env(model, kwargs)?;
+        env.compute_hydrodynamics = false;
         let template = &self.template;
-        let res: Vec<core::Result<ctl::Episode>> = py.detach(|| {
-            seeds
-                .par_iter()
-                .map(|&s| {
-                    let mut c = template.clone();
-                    ctl::run_episode(&mut *c, &sc, s)
-                })
-                .collect()
-        });
+        let res = py.detach(|| uwarm_envs::run_episodes(&**template, &env, &seeds)).map_err(to_py)?;
         let out = PyList::empty(py);
-        for r in res {
-            let e = r.map_err(to_py)?;
-            out.append(episode_dict(py, &e, record)?)?;
+        for e in &res {
+            out.append(episode_dict(py, e, record)?)?;
         }
         Ok(out)
     }

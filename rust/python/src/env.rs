@@ -493,15 +493,14 @@ impl _Env {
     #[new]
     #[pyo3(signature = (model, **kwargs))]
     fn new(model: &Bound<'_, ArmModel>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let (m, c) = build(model.py(), &model.get().model, kwargs)?;
-        let mut env = Env::new(m, c).map_err(to_py)?;
-        env.compute_hydrodynamics = hydro_flag(kwargs)?;
+        let env = make_env(model, kwargs)?;
         let obs = vec![0.0; env.obs_dim()];
         Ok(_Env { env, obs })
     }
     /// Start an episode (seed None: the next seed of the chain) and return obs₀.
     #[pyo3(signature = (seed = None, trajectory = None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>, trajectory: Option<PyRef<'py, FourierTrajectory>>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<&Bound<'py, PyAny>>, trajectory: Option<PyRef<'py, FourierTrajectory>>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let seed = opt_seed_arg(seed, "seed")?;
         let t = trajectory.as_ref().map(|t| &t.inner);
         self.env.reset(seed, t, &mut self.obs).map_err(to_py)?;
         Ok(PyArray1::from_slice(py, &self.obs))
@@ -623,7 +622,13 @@ impl _BatchEnv {
     }
     /// Reset every env (`seeds`: one int or None per env) and return obs (N × obs_dim).
     #[pyo3(signature = (seeds, trajectory = None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seeds: Vec<Option<u64>>, trajectory: Option<PyRef<'py, FourierTrajectory>>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn reset<'py>(&mut self, py: Python<'py>, seeds: &Bound<'py, PyAny>, trajectory: Option<PyRef<'py, FourierTrajectory>>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let seeds: Vec<Option<u64>> = seeds
+            .try_iter()
+            .map_err(|_| invalid("seed", short_repr(seeds), "a list of one seed (or None) per env"))?
+            .enumerate()
+            .map(|(i, x)| opt_seed_arg(Some(&x?), &format!("seed[{i}]")))
+            .collect::<PyResult<_>>()?;
         let (n, d) = (self.batch.num_envs(), self.batch.obs_dim());
         let obs = PyArray2::<f64>::zeros(py, [n, d], false);
         // SAFETY: `obs` was just created here and is referenced nowhere else.
@@ -783,6 +788,49 @@ fn batch_actions(obj: &Bound<'_, PyAny>, n: usize, dof: usize) -> PyResult<Vec<f
     };
     core::error::check_finite("actions", &v).map_err(to_py)?;
     Ok(v)
+}
+
+/// The Rust env of `model` and the env keywords (the scenario of `_Env(model, **kwargs)`),
+/// with `hydrodynamic_info` applied.
+pub(crate) fn make_env(model: &Bound<'_, ArmModel>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Env> {
+    let (m, c) = build(model.py(), &model.get().model, kwargs)?;
+    let mut env = Env::new(m, c).map_err(to_py)?;
+    env.compute_hydrodynamics = hydro_flag(kwargs)?;
+    Ok(env)
+}
+
+const SEED_EXPECTED: &str = "an integer from 0 to 2⁶⁴ − 1";
+
+/// One seed: a Python or numpy integer in [0, 2⁶⁴); anything else is an
+/// `InvalidParameterError` naming `name` (never a bare OverflowError or TypeError).
+pub(crate) fn seed_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
+    use pyo3::types::{PyBool, PyInt};
+    if obj.is_instance_of::<PyBool>() {
+        return Err(invalid(name, short_repr(obj), SEED_EXPECTED));
+    }
+    let int = if obj.is_instance_of::<PyInt>() {
+        obj.clone()
+    } else if obj.hasattr("__index__")? {
+        obj.call_method0("__index__").map_err(|_| invalid(name, short_repr(obj), SEED_EXPECTED))?
+    } else {
+        return Err(invalid(name, short_repr(obj), SEED_EXPECTED));
+    };
+    int.extract::<u64>().map_err(|_| invalid(name, short_repr(obj), SEED_EXPECTED))
+}
+
+/// An optional seed (None: the next seed of the chain).
+pub(crate) fn opt_seed_arg(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<u64>> {
+    match obj {
+        None => Ok(None),
+        Some(o) if o.is_none() => Ok(None),
+        Some(o) => seed_arg(o, name).map(Some),
+    }
+}
+
+/// A sequence of seeds, each checked by [`seed_arg`] (the message names `name[i]`).
+pub(crate) fn seed_list(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<u64>> {
+    let it = obj.try_iter().map_err(|_| invalid(name, short_repr(obj), "a sequence of integers from 0 to 2⁶⁴ − 1"))?;
+    it.enumerate().map(|(i, x)| seed_arg(&x?, &format!("{name}[{i}]"))).collect()
 }
 
 /// Register the env classes in `_core`.

@@ -1,9 +1,10 @@
 //! Reference controllers of the paper's §5 as policies on the environment's observation
-//! (docs/model.md §11), a fast path that runs whole episodes in Rust, and tracking metrics.
+//! (docs/model.md §11): pure functions of the observation and their own state. Whole episodes
+//! run on the env's engine (`uwarm_envs::run_episode`).
 //!
 //! Every [`Controller`] sees only the 7n observation of [`crate::observation`] (q, q̇, e, ė,
-//! q_d, q̇_d, q̈_d) and writes a normalised action a = clip(τ_c/τ_max, −1, 1) (COMMON
-//! contract). It never reads the simulator's state, disturbance, temperature or true
+//! q_d, q̇_d, q̈_d) and writes a normalised action a = clip(τ_c/τ_max, −1, 1), the env's
+//! action (τ = a ⊙ τ_max). It never reads the simulator's state, disturbance, temperature or true
 //! parameters; P3 uses an [`crate::ident::IdentifiedModel`] only.
 //!
 //! - [`Pid`]: P1, the double-loop PID;
@@ -18,11 +19,9 @@
 // `!(x > 0.0)` deliberately rejects NaN; index loops mirror the equations' subscripts.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::too_many_arguments)]
 
-mod episode;
 mod pid;
 mod smc;
 
-pub use episode::{metrics, random_tracking_trajectory, run_batch, run_episode, Episode, Metrics, Scenario, SCENARIO_STREAM_XOR};
 pub use pid::{Pid, PidGains};
 pub use smc::{ModelCompensatedRbfSmc, RbfSmc, SmcGains};
 
@@ -89,7 +88,7 @@ pub(crate) fn check_io(n: usize, obs: &[f64], action: &mut [f64]) -> Result<()> 
     Ok(())
 }
 
-/// The COMMON action contract: a = clip(τ_c / τ_max, −1, 1).
+/// The action of a torque command: a = clip(τ_c / τ_max, −1, 1).
 #[inline]
 pub(crate) fn normalise(tau: f64, limit: f64) -> f64 {
     (tau / limit).clamp(-1.0, 1.0)
