@@ -1,27 +1,36 @@
 #!/usr/bin/env bash
 # The test command (README, CI and developers all use this one): installs what the tests
 # need, then runs the Rust tests of the core crates and pytest on the installed package.
+# Python: $PYTHON, else the active virtualenv, else .venv/ in the repository (created on first
+# use; see scripts/_common.sh). Extra arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PY=${PYTHON:-python3}
+. scripts/_common.sh
+_start=$SECONDS
 
-echo "== install: package with test and rl extras"
-"$PY" -m pip install --disable-pip-version-check -q --upgrade pip >/dev/null 2>&1 || true
-"$PY" -m pip install --disable-pip-version-check -q ".[test,rl]"
+uw_python
+uw_install "test,rl"
 
-echo "== Chromium (Debian package), for the headless-browser test of the leaderboard page"
-if ! command -v chromium >/dev/null 2>&1; then
-  if [ "$(id -u)" = 0 ]; then
-    apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null
-  else
-    echo "chromium is missing: run 'sudo apt-get install chromium' (the page test needs it)" >&2
-  fi
+uw_phase "Chromium, for the headless-browser test of the leaderboard page"
+if command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1; then
+  echo "   found $(command -v chromium || command -v chromium-browser)"
+elif uw_is_root && command -v apt-get >/dev/null 2>&1; then
+  echo "   installing Debian's chromium package (about 1 min, ~100 MB download)"
+  apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null
+elif uw_is_ci; then
+  echo "   error: Chromium is missing and cannot be installed without root; in CI (CI=$CI) the page test" >&2
+  echo "   fails rather than being skipped. Install it with: sudo apt-get install -y chromium" >&2
+else
+  echo "   Chromium is not installed, and installing it needs root: the leaderboard page test will be"
+  echo "   SKIPPED. To include it: sudo apt-get install -y chromium"
 fi
 
-echo "== cargo test (core crates)"
+uw_phase "cargo test (core crates; reuses the dependencies built above in target/)" "1-2 min to compile the test binaries, then seconds"
 cargo test --release --workspace --exclude underwater-arm-py
 
-echo "== pytest (installed package)"
-# Run from tests/ so that the installed package, not the source tree, is imported.
+uw_phase "pytest (the installed package)" "4-8 min on 2 cores"
+# pytest imports the installed wheel: the source tree's python/ is not on sys.path.
 # pytest exits 5 when it collects no test: that fails this script, as it should.
 "$PY" -m pytest tests -q "$@"
+uw_phase_end
+echo "== all tests passed in $(((SECONDS - _start) / 60)) min $(((SECONDS - _start) % 60)) s"
