@@ -1,6 +1,6 @@
 """Rigid-body dynamics against Pinocchio (PyPI ``pin``), an independent implementation.
 
-The paper arm is rebuilt here in Pinocchio straight from MODEL.md's tables (modified DH
+The paper arm is rebuilt here in Pinocchio straight from the tables of docs/model.md §2–§3 (modified DH
 placements composed as 4×4 products, Table 1 inertias converted from the origin to the COM
 by the test itself); random URDF arms (rotated inertial frames, unaligned axes, fixed joints,
 links without inertial) are loaded by both from the same file. Inverse dynamics, mass matrix,

@@ -159,8 +159,8 @@ mod tests {
     #[test]
     fn literal_law_matches_model_md_numbers() {
         // docs/model.md §4: joint 2 at 15 °C: f_v = 0.647, δ = 11.75: viscous part 0.647 N·m at
-        // 1 rad/s, 0.647·1.5^11.75 = 75.9 at 1.5 and 0.647·2^11.75 = 2228 at 2 (MODEL.md rounds
-        // these to 71 and 2080, which are ~7 % low).
+        // 1 rad/s, 0.647·1.5^11.75 = 75.9 at 1.5 and 0.647·2^11.75 = 2228 at 2 (an earlier draft of
+        // the spec rounded these to 71 and 2080, ~7 % low; docs/model.md §13).
         let f = paper_joint2();
         let fc = 42.0 - 0.001 * 15.0;
         let visc = |v: f64| f.torque(v, 15.0) - fc * (v / 0.02).tanh();

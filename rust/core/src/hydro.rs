@@ -115,8 +115,8 @@ impl Cylinder {
             .collect()
     }
 
-    /// Added-mass spatial inertia Λ (6×6, (linear, angular), about the link origin), MODEL.md
-    /// §6: Λ_ff = Σ κ P, Λ_fα = −Σ κ P[r]×, Λ_nf = Σ κ [r]×P, Λ_nα = −Σ κ [r]×P[r]×, κ = w ρ C_A A.
+    /// Added-mass spatial inertia Λ (6×6, (linear, angular), about the link origin),
+    /// docs/model.md §6: Λ_ff = Σ κ P, Λ_fα = −Σ κ P[r]×, Λ_nf = Σ κ [r]×P, Λ_nα = −Σ κ [r]×P[r]×, κ = w ρ C_A A.
     pub fn added_mass_inertia(&self, strips: &[(Vector3<f64>, f64)], water_density: f64) -> Matrix6<f64> {
         let p = self.projector();
         let mut lam = Matrix6::zeros();

@@ -1,7 +1,7 @@
 //! # uwarm-core
 //!
 //! The simulation core of the underwater-arm control benchmark: a serial revolute manipulator
-//! in water as specified by `MODEL.md` after Fu et al., "Adaptive sliding mode control of
+//! in water as specified by `docs/model.md` after Fu et al., "Adaptive sliding mode control of
 //! underwater manipulator based on nonlinear dynamics model compensation" (equations
 //! (1)–(45) cited by number):
 //!
