@@ -461,3 +461,40 @@ def test_record_video(tmp_path):
     env.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_record_video_plays_in_real_time_at_25_fps(tmp_path):
+    # Gymnasium's RecordVideo takes one frame per step at render_fps = the 1 kHz control rate;
+    # underwater_arm.envs.RecordVideo keeps one frame per 1/25 s of simulated time.
+    pytest.importorskip("moviepy")
+    from moviepy import VideoFileClip
+
+    from underwater_arm.envs import RecordVideo
+
+    env = gym.make("UnderwaterArm-v0", render_mode="rgb_array", episode_duration=1.0, width=160, height=160)
+    env = RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True)
+    assert env.frame_stride == 40
+    env.reset(seed=0)
+    steps, done = 0, False
+    while not done:
+        _, _, te, tr, _ = env.step(np.zeros(6))
+        steps, done = steps + 1, te or tr
+    env.close()
+    assert steps == 1000
+    (video,) = list((tmp_path / "videos").glob("*.mp4"))
+    clip = VideoFileClip(str(video))
+    try:
+        assert clip.fps == pytest.approx(25.0)
+        # 1 + 1000/40 frames at 25 fps: the 1 s episode plays in about 1 s
+        assert clip.duration == pytest.approx(26 / 25, abs=0.05)
+    finally:
+        clip.close()
+
+
+def test_record_video_rejects_a_bad_frame_rate():
+    from underwater_arm.envs import RecordVideo
+
+    env = gym.make("UnderwaterArm-v0", render_mode="rgb_array")
+    with pytest.raises(errors.InvalidParameterError, match="fps"):
+        RecordVideo(env, "unused", fps=0)
+    env.close()

@@ -181,7 +181,7 @@ def cmd_benchmark(args, parser) -> int:
             return 1
         print(f"== {info['label']} on {args.suite}", flush=True)
         res = run_suite(pol, args.suite, episodes=args.episodes, out=args.out, name=info["label"],
-                        progress=not args.quiet, policy_info=info)
+                        progress=not args.quiet, policy_info=info, keep_traces=True)
         results.append(res)
     print()
     print("Scored benchmark (lower score is better; score = 1000 · CVaR_0.2 of per-episode RMS error, mrad):")
@@ -198,11 +198,16 @@ def cmd_benchmark(args, parser) -> int:
         plot = f"![plot]({r['plots'][0]})" if r.get("plots") else ""
         md.append(f"| {r['policy']['name']} | {r['score']:.4f} | {a['mean_rms_error']:.3e} | {a['worst_max_error']:.3e} "
                   f"| {a['failures']}/{a['episodes']} | {plot} |")
+    from .benchmark.plots import write_comparison
+
+    comparison = write_comparison(args.out, results)
+    md += ["", f"![P1, P2 and P3 on {args.suite}]({comparison.name})"]
     summary = atomic_write_text(args.out / "summary.md", "\n".join(md) + "\n")
     print()
     print(f"Results (JSON) and tracking-error plots (PNG) are in {args.out.resolve()}/:")
     for res in results:
         print(f"  {Path(res['result_file']).name}   {res['plots'][0] if res.get('plots') else ''}")
+    print(f"  {comparison.name} (the three policies compared)")
     print(f"  {summary.name} (this table, with the plots)")
     print("Protocol and metrics: docs/benchmark.md. Add a result to the leaderboard: "
           "uwarm evaluate --policy ... --entry, then uwarm leaderboard.")

@@ -1,5 +1,5 @@
-"""Result files of scored runs (docs/benchmark.md, "Result JSON"): atomic writes, run
-provenance (package version, git commit, machine) and tracking-error plots."""
+"""Result files of scored runs (docs/benchmark.md, "Result JSON"): atomic writes and run
+provenance (package version, git commit, machine). The plots are in :mod:`.plots`."""
 
 from __future__ import annotations
 
@@ -98,36 +98,9 @@ def safe_name(text: str) -> str:
     return out.strip("-._") or "policy"
 
 
-def plot_tracking(path, traces: dict, title: str, dt: float) -> Path:
-    """Tracking-error plot, written atomically as PNG: for each joint, e_j(t) (rad) of the
-    suite's first episode, and the per-step max over joints |e|(t) of every episode.
+def plot_tracking(path, traces: dict, title: str, dt: float, **kwargs) -> Path:
+    """The per-policy tracking-error plot; it lives in :mod:`.plots` (kept here for callers of
+    ``results.plot_tracking``)."""
+    from .plots import plot_tracking as _plot_tracking
 
-    ``traces``: {"first": (steps × dof) array, "envelope": list of (steps,) arrays}.
-    """
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    first = np.asarray(traces["first"])
-    n = first.shape[1]
-    fig, axes = plt.subplots(n + 1, 1, figsize=(8, 1.6 * (n + 1)), sharex=True)
-    t = np.arange(1, first.shape[0] + 1) * dt
-    for j in range(n):
-        axes[j].plot(t, first[:, j], lw=0.8)
-        axes[j].set_ylabel(f"e{j + 1} (rad)")
-        axes[j].grid(alpha=0.3)
-    for env in traces["envelope"]:
-        env = np.asarray(env)
-        axes[n].plot(np.arange(1, env.size + 1) * dt, env, lw=0.6, alpha=0.7)
-    axes[n].set_ylabel("max_j |e_j| (rad)")
-    axes[n].set_xlabel("t (s)")
-    axes[n].grid(alpha=0.3)
-    axes[0].set_title(title)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=80)
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return _plot_tracking(path, traces, title, dt, **kwargs)

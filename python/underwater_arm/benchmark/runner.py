@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics as _metrics
+from . import plots as _plots
 from . import results as _results
 from .suites import Episode, Suite, env_kwargs, load_suite
 
@@ -266,10 +267,11 @@ def build_result(policy_name: str, suite: Suite, records: list[dict], *, full_su
 
 
 def write_result(result: dict, traces: dict[str, np.ndarray], out: "str | Path", *, plots: bool = True,
-                 dt: float = 1e-3) -> dict:
+                 dt: float = 1e-3, duration: float | None = None) -> dict:
     """Write ``result`` as ``<out>/<policy>_<version>_<suite>.json`` (atomically) and its
     tracking-error plot ``….png`` beside it; returns the result with ``plots`` (PNG names) and
-    ``result_file`` (the JSON path) set."""
+    ``result_file`` (the JSON path) set. ``duration``: the episodes' planned length (s), the
+    plot's time axis (so that an early termination shows as such)."""
     out = Path(out)
     stem = _results.safe_name(f"{result['policy']['name']}_{result['suite']['version']}_{result['suite']['name']}")
     result = dict(result)
@@ -279,9 +281,11 @@ def write_result(result: dict, traces: dict[str, np.ndarray], out: "str | Path",
         if first is not None:
             png = out / f"{stem}.png"
             env = [np.abs(traces[i]).max(axis=1) for i in ids]
-            _results.plot_tracking(png, {"first": first, "envelope": env},
-                                   f"{result['policy']['name']} on {result['suite']['key']}: tracking error "
-                                   f"(score {result['score']:.3f} mrad)", dt * TRACE_STRIDE)
+            _plots.plot_tracking(png, {"first": first, "envelope": env},
+                                 f"{result['policy']['name']} on {result['suite']['key']}: tracking error "
+                                 f"(score {result['score']:.3f} mrad)", dt * TRACE_STRIDE,
+                                 episodes=[r for r in result["episodes"] if r["id"] in ids], step_dt=dt,
+                                 duration=duration)
             result["plots"] = [png.name]
     path = _results.atomic_write_json(out / f"{stem}.json", result)
     return dict(result, result_file=str(path))
@@ -290,13 +294,15 @@ def write_result(result: dict, traces: dict[str, np.ndarray], out: "str | Path",
 def run_suite(policy, suite: "str | Suite" = "v1/paper", *, episodes: int | list[str] | None = None,
               out: "str | Path | None" = None, name: str | None = None, batched: bool | None = None,
               progress: bool = True, plots: bool = True, make_env: Callable | None = None,
-              policy_info: dict | None = None) -> dict:
+              policy_info: dict | None = None, keep_traces: bool = False) -> dict:
     """Score ``policy`` on a suite (``"v1/paper"``, ``"v1/randomized"``, ``"v1/current"``).
 
     ``episodes``: the first K episodes, or a list of episode ids (the result then says
     ``complete: false``). ``out``: a directory for the result JSON and its PNG plot. ``batched``:
     force batched envs on/off (default: batched when the policy has ``predict``). Returns the
-    result document (docs/benchmark.md).
+    result document (docs/benchmark.md); with ``keep_traces`` it also holds (not written to the
+    file) ``"traces"``, each episode's error trace reduced to one sample per TRACE_STRIDE steps,
+    ``"trace_stride"`` and ``"trace_dt"``, their spacing in steps and seconds, for :func:`.plots.write_comparison`.
     """
     full = load_suite(suite)
     sel = full.select(episodes)
@@ -308,7 +314,11 @@ def run_suite(policy, suite: "str | Suite" = "v1/paper", *, episodes: int | list
     result = build_result(str(name), sel, records, full_suite_size=len(full.episodes), policy_info=policy_info,
                           wall_time=wall, batched=used_batch, started_at=started)
     if out is not None:
-        result = write_result(result, traces, out, plots=plots)
+        result = write_result(result, traces, out, plots=plots, duration=max(e.duration for e in sel.episodes))
+    if keep_traces:
+        ep0 = sel.episodes[0]
+        result = dict(result, traces=traces, trace_stride=TRACE_STRIDE,
+                      trace_dt=TRACE_STRIDE * ep0.duration / ep0.steps)
     return result
 
 

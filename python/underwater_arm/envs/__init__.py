@@ -4,6 +4,7 @@
 - :class:`UnderwaterArmVectorEnv`: N envs batched in Rust
   (``gymnasium.make_vec("UnderwaterArm-v0", num_envs=N, vectorization_mode="vector_entry_point")``);
 - :class:`RandomFourierTrajectories`: the random trajectory distribution;
+- :class:`RecordVideo`: Gymnasium's RecordVideo, recording episodes in real time (25 fps);
 - :func:`make_sb3_vec_env` / ``UnderwaterArmSB3VecEnv`` (in :mod:`underwater_arm.envs.sb3`,
   needs stable-baselines3): the adapter to SB3's ``VecEnv``.
 """
@@ -16,6 +17,7 @@ from .._core import RandomFourierTrajectories
 from .arm_env import UnderwaterArmEnv
 from .registration import ENV_IDS, register_envs
 from .vector_env import UnderwaterArmVectorEnv
+from .video import RecordVideo
 
 
 def make_sb3_vec_env(*args: Any, **kwargs: Any) -> Any:
@@ -28,6 +30,7 @@ def make_sb3_vec_env(*args: Any, **kwargs: Any) -> Any:
 __all__ = [
     "ENV_IDS",
     "RandomFourierTrajectories",
+    "RecordVideo",
     "UnderwaterArmEnv",
     "UnderwaterArmVectorEnv",
     "make_sb3_vec_env",

@@ -12,6 +12,7 @@ from gymnasium.utils import EzPickle
 from .. import errors
 from .._core import _Env
 from ._util import core_kwargs, reset_trajectory, resolve_model
+from .video import frame_stride
 
 _ACTION_KINDS = "fiu"
 
@@ -21,7 +22,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
     ## Description
     Torque control of the 6-DOF underwater manipulator of Fu et al., "Adaptive sliding mode
     control of underwater manipulator based on nonlinear dynamics model compensation", as
-    specified by the project's MODEL.md: Newton–Euler rigid-body dynamics with rotor inertia,
+    specified in the project's docs/model.md: Newton–Euler rigid-body dynamics with rotor inertia,
     Morison drag and (implicit) added mass, buoyancy, temperature-dependent joint friction
     (eqs. (14)–(17)) and a Gaussian torque disturbance, integrated at 1 kHz by a Rust
     simulator. The agent must make the joints track a reference trajectory: by default the
@@ -91,7 +92,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
 
     | argument | default | meaning |
     |---|---|---|
-    | render_mode | None | "rgb_array" (arm and reference pose, headless) or "human" |
+    | render_mode | None | "rgb_array" (arm and reference pose, headless) or "human" (a window, one frame per 1/25 s of simulated time, real time); record real-time videos with ``underwater_arm.envs.RecordVideo`` |
     | model | paper arm | an ``ArmModel`` or a path to an arm file (TOML; ``.urdf`` via ``ArmModel.from_urdf``) |
     | frame_skip | 1 | simulator steps (dt = 1 ms) per env step |
     | control_period | dt | alternative to frame_skip, in s (a multiple of dt) |
@@ -187,6 +188,9 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         self.render_mode = render_mode
         self._size = (width, height)
         self._renderer: Any = None
+        # "human" mode draws one frame per 1/VIDEO_FPS s of simulated time, paced to real time.
+        self._frame_stride = frame_stride(self.control_period)
+        self._steps_since_reset = 0
         self._seeded = False
         self._last_obs: np.ndarray | None = None
 
@@ -204,6 +208,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
             self._seeded = True
         obs = self._core.reset(seed, trajectory)
         self._last_obs = obs
+        self._steps_since_reset = 0
         if self.render_mode == "human":
             self.render()
         return obs, {}
@@ -215,7 +220,8 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
             )
         out = self._core.step(action)
         self._last_obs = out[0]
-        if self.render_mode == "human":
+        self._steps_since_reset += 1
+        if self.render_mode == "human" and (self._steps_since_reset % self._frame_stride == 0 or out[2] or out[3]):
             self.render()
         return out
 
@@ -244,7 +250,8 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         if self._renderer is None:
             from .rendering import ArmRenderer
 
-            self._renderer = ArmRenderer(self.arm_model, self.render_mode, *self._size, fps=self.metadata["render_fps"])
+            fps = 1.0 / (self._frame_stride * self.control_period)
+            self._renderer = ArmRenderer(self.arm_model, self.render_mode, *self._size, fps=fps)
         obs = self._last_obs
         n = self.dof
         q = obs[:n] if obs is not None else np.zeros(n)

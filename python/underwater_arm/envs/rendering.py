@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from typing import Any
 
 import numpy as np
@@ -25,10 +26,11 @@ def _has_display() -> bool:
 class ArmRenderer:
     """Draws joint-frame origins (``ArmModel.frame_positions``) as a 3-D polyline."""
 
-    def __init__(self, model: Any, mode: str, width: int, height: int, fps: int = 30) -> None:
+    def __init__(self, model: Any, mode: str, width: int, height: int, fps: float = 25.0) -> None:
         self.model = model
         self.mode = mode
         self.fps = fps
+        self._last_frame: float | None = None
         dpi = 100
         self._window = False
         if mode == "human" and _has_display():
@@ -46,19 +48,27 @@ class ArmRenderer:
             self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
             FigureCanvasAgg(self.fig)
         self.size = (width, height)
+        # Every label must stay inside the frame at any size: fonts scale with the frame (10 pt
+        # at 480 px), the 3-D box is shrunk a little inside a full-figure axes (the z label sits
+        # right of the box), and the time and legend live on the figure, not the axes.
+        fs = float(np.clip(10.0 * min(width, height) / 480.0, 4.0, 14.0))
         ax = self.fig.add_subplot(projection="3d")
+        self.fig.subplots_adjust(left=0.0, right=0.95, bottom=0.05, top=0.96)
+        ax.set_box_aspect((1.0, 1.0, 1.0), zoom=0.82)
         reach = float(np.max(np.linalg.norm(np.diff(model.frame_positions(np.zeros(model.dof)), axis=0), axis=1).sum()))
         reach = max(reach, 0.1) * 1.05
         ax.set_xlim(-reach, reach)
         ax.set_ylim(-reach, reach)
         ax.set_zlim(-reach, reach)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_zlabel("z (m)")
+        pad = fs * 0.2
+        ax.set_xlabel("x (m)", fontsize=fs, labelpad=pad)
+        ax.set_ylabel("y (m)", fontsize=fs, labelpad=pad)
+        ax.set_zlabel("z (m)", fontsize=fs, labelpad=pad)
+        ax.tick_params(labelsize=0.85 * fs, pad=0)
         (self._ref,) = ax.plot([], [], [], "--", color="tab:orange", lw=2, label="reference")
         (self._arm,) = ax.plot([], [], [], "-o", color="tab:blue", lw=4, ms=5, label="arm")
-        ax.legend(loc="upper left")
-        self._title = ax.set_title("")
+        self.fig.legend(loc="upper left", fontsize=0.9 * fs, frameon=False)
+        self._title = self.fig.suptitle("", x=0.98, y=0.98, ha="right", va="top", fontsize=fs)
         self.ax = ax
 
     def draw(self, q: np.ndarray, q_ref: np.ndarray, time: float) -> np.ndarray | None:
@@ -75,7 +85,11 @@ class ArmRenderer:
             import matplotlib.pyplot as plt
 
             self.fig.canvas.draw_idle()
-            plt.pause(max(1e-3, 1.0 / self.fps))
+            # pace to real time: one frame per 1/fps s, minus the time spent drawing
+            now = time.perf_counter()
+            wait = 1.0 / self.fps - (now - self._last_frame) if self._last_frame is not None else 1.0 / self.fps
+            plt.pause(max(1e-3, wait))
+            self._last_frame = time.perf_counter()
             return None
         self.fig.canvas.draw()
         frame = np.asarray(self.fig.canvas.buffer_rgba())[..., :3]
