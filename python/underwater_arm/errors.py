@@ -9,13 +9,37 @@ fields (``name``, ``expected``, ``got``, ``file``, ``field``, ``value``...) as a
 
 from __future__ import annotations
 
+import re
+
+_PROCESSING = re.compile(r"while processing '([^']+)'")
+
 
 class UnderwaterArmError(Exception):
     """Root of every error raised by ``underwater_arm``."""
 
 
 class InputError(UnderwaterArmError, ValueError):
-    """An argument has the wrong shape, value or type."""
+    """An argument has the wrong shape, value or type.
+
+    Errors raised while the compiled core converts an argument do not know the argument's
+    name; PyO3 then adds the note ``"while processing 'x'"``. That note fills in ``name`` and
+    prefixes the message (``"temperature: expected a real number (float or int), got str 'a'"``),
+    so every message names its argument.
+    """
+
+    def add_note(self, note: str, /) -> None:
+        m = _PROCESSING.fullmatch(note)
+        if m is not None and getattr(self, "name", "") is None:
+            self.name = m.group(1)
+            if self.args:
+                self.args = (f"{self.name}: {self.args[0]}", *self.args[1:])
+            return
+        super().add_note(note)
+
+
+class InputTypeError(InputError, TypeError):
+    """An argument has the wrong type: complex, str, bool where a number is expected, ...
+    (attributes ``name``, ``expected``, ``got``). Also a :class:`TypeError`."""
 
 
 class ShapeError(InputError):
@@ -61,6 +85,7 @@ class StateError(SimulationError):
 __all__ = [
     "UnderwaterArmError",
     "InputError",
+    "InputTypeError",
     "ShapeError",
     "NonFiniteError",
     "InvalidParameterError",

@@ -20,7 +20,7 @@ pub struct ArmFile {
     #[serde(default = "default_dt")]
     pub dt: f64,
     /// Gravity in the base frame (m/s²). Default [0, 0, −9.7988] (docs/model.md §1).
-    #[serde(default = "default_gravity")]
+    #[serde(default = "default_gravity", deserialize_with = "exact")]
     pub gravity: [f64; 3],
     /// Gauss–Legendre points per cylinder, 1–8. Default 4 (docs/model.md §6).
     #[serde(default = "default_gauss")]
@@ -53,7 +53,7 @@ pub struct WaterSpec {
     #[serde(default = "default_water_density")]
     pub density: f64,
     /// Uniform current in the base frame (m/s). Default [0, 0, 0].
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub current: [f64; 3],
 }
 fn default_water_density() -> f64 {
@@ -73,7 +73,7 @@ pub struct DefaultsSpec {
     #[serde(default = "d_torque")]
     pub torque_limit: f64,
     /// Position limits (rad). Default ±170° = ±2.9671.
-    #[serde(default = "d_limits")]
+    #[serde(default = "d_limits", deserialize_with = "exact")]
     pub position_limits: [f64; 2],
     /// Divergence speed (rad/s). Default 3.
     #[serde(default = "d_vel")]
@@ -150,10 +150,10 @@ pub struct DhSpec {
 #[serde(deny_unknown_fields)]
 pub struct OriginSpec {
     /// Translation (m). Default 0.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub xyz: [f64; 3],
     /// Roll, pitch, yaw (rad). Default 0.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub rpy: [f64; 3],
 }
 
@@ -162,10 +162,13 @@ pub struct OriginSpec {
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
     /// [f_c0 (N·m), f_c1 (N·m/°C)].
+    #[serde(deserialize_with = "exact")]
     pub coulomb: [f64; 2],
     /// [f_v0, f_v1].
+    #[serde(deserialize_with = "exact")]
     pub viscous: [f64; 2],
     /// [δ0, δ1 (1/°C)].
+    #[serde(deserialize_with = "exact")]
     pub exponent: [f64; 2],
 }
 
@@ -180,6 +183,7 @@ pub struct JointSpec {
     /// URDF-like placement (give this or `dh`).
     pub origin: Option<OriginSpec>,
     /// Rotation axis in the joint frame. Default [0, 0, 1].
+    #[serde(default, deserialize_with = "exact_opt")]
     pub axis: Option<[f64; 3]>,
     /// Rotor inertia I_motor (kg·m²). Default 0.
     #[serde(default)]
@@ -187,6 +191,7 @@ pub struct JointSpec {
     /// τ_max (N·m). Default `[defaults].torque_limit`.
     pub torque_limit: Option<f64>,
     /// (rad). Default `[defaults].position_limits`.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub position_limits: Option<[f64; 2]>,
     /// (rad/s). Default `[defaults].velocity_limit`.
     pub velocity_limit: Option<f64>,
@@ -205,10 +210,11 @@ pub struct LinkSpec {
     /// Mass (kg).
     pub mass: f64,
     /// COM in the link frame (m). Default 0.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub com: [f64; 3],
     /// [I_xx, I_xy, I_xz, I_yy, I_yz, I_zz] (kg·m²), positive products convention
     /// (the tensor's off-diagonal entries, as in URDF).
+    #[serde(deserialize_with = "exact")]
     pub inertia: [f64; 6],
     /// "origin" (about the link frame origin, as Table 1) or "com". Default "com".
     #[serde(default = "default_about")]
@@ -227,8 +233,10 @@ fn default_about() -> String {
 #[serde(deny_unknown_fields)]
 pub struct CylinderSpec {
     /// Start point in the link frame (m).
+    #[serde(deserialize_with = "exact")]
     pub start: [f64; 3],
     /// Axis direction (normalised on load).
+    #[serde(deserialize_with = "exact")]
     pub axis: [f64; 3],
     /// L (m).
     pub length: f64,
@@ -240,6 +248,19 @@ pub struct CylinderSpec {
     pub drag_coefficient: Option<f64>,
     /// C_A. Default `[defaults].added_mass_coefficient`.
     pub added_mass_coefficient: Option<f64>,
+}
+
+/// A fixed-size array that refuses extra or missing elements (serde's own array visitor
+/// silently drops extra ones): the error names the expected length and lands on the field.
+fn exact<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> std::result::Result<[f64; N], D::Error> {
+    let v: Vec<f64> = Vec::deserialize(d)?;
+    <[f64; N]>::try_from(v.as_slice())
+        .map_err(|_| serde::de::Error::invalid_length(v.len(), &format!("exactly {N} numbers").as_str()))
+}
+
+/// [`exact`] for an optional field.
+fn exact_opt<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> std::result::Result<Option<[f64; N]>, D::Error> {
+    exact(d).map(Some)
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -259,22 +280,103 @@ pub fn inertia_tensor(i: [f64; 6]) -> Matrix3<f64> {
 fn toml_error(file: &str, text: &str, e: toml::de::Error) -> Error {
     let (field, value, line) = match e.span() {
         Some(span) => {
-            let start = text[..span.start.min(text.len())].rfind('\n').map(|p| p + 1).unwrap_or(0);
-            let end = text[span.start.min(text.len())..].find('\n').map(|p| p + span.start).unwrap_or(text.len());
+            let at = floor_char_boundary(text, span.start.min(text.len()));
+            let stop = floor_char_boundary(text, span.end.min(text.len())).max(at);
+            let start = text[..at].rfind('\n').map(|p| p + 1).unwrap_or(0);
+            let end = text[at..].find('\n').map(|p| p + at).unwrap_or(text.len());
             let line_no = text[..start].matches('\n').count() + 1;
             let l = text[start..end].trim();
             let (k, v) = l.split_once('=').map(|(k, v)| (k.trim(), v.trim())).unwrap_or((l, ""));
-            let snippet = text[span.start.min(text.len())..span.end.min(text.len())].trim();
-            (k.to_string(), if v.is_empty() { snippet.to_string() } else { v.to_string() }, line_no)
+            let snippet = text[at..stop].trim();
+            let key = field_path(text, start, at).unwrap_or_else(|| k.to_string());
+            let value = if !snippet.is_empty() && snippet.len() < 200 { snippet } else { v };
+            (key, value.to_string(), line_no)
         }
         None => ("<document>".into(), String::new(), 0),
     };
     Error::Config { file: file.into(), field, value, expected: format!("{} (line {line})", e.message().trim()) }
 }
 
+fn floor_char_boundary(s: &str, mut i: usize) -> usize {
+    while i > 0 && !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// The dotted path (`joint[2].friction.coulomb`) of the value that starts at byte `at` on the
+/// line starting at `line_start`: the table header above it, the inline tables it is in and its key.
+fn field_path(text: &str, line_start: usize, at: usize) -> Option<String> {
+    let prefix = &text[line_start..at];
+    // Keys of the inline tables still open before `at`, then the value's own key.
+    let mut parts: Vec<String> = vec![];
+    let mut key = String::new();
+    let mut pending: Option<String> = None;
+    for ch in prefix.chars() {
+        match ch {
+            '{' => parts.push(pending.take().unwrap_or_default()),
+            '}' => {
+                parts.pop();
+            }
+            '=' => {
+                pending = Some(key.trim().trim_matches('"').to_string());
+                key.clear();
+            }
+            ',' => key.clear(),
+            c => key.push(c),
+        }
+    }
+    let own = pending?;
+    if own.is_empty() || !own.chars().all(|c| c.is_alphanumeric() || "_-.".contains(c)) {
+        return None;
+    }
+    parts.push(own);
+    // The enclosing table header: `[[joint]]` (counted), `[joint.link]`, `[water]`, ...
+    let before = &text[..line_start];
+    let mut header = String::new();
+    for l in before.lines().rev() {
+        let t = l.trim();
+        if t.starts_with('[') {
+            let name = t.trim_start_matches('[').split(']').next().unwrap_or("").trim();
+            let mut segs: Vec<String> = name.split('.').map(|x| x.trim().to_string()).collect();
+            if segs.first().map(|s| s == "joint").unwrap_or(false) {
+                let idx = before.lines().filter(|x| x.trim().starts_with("[[joint]]")).count();
+                segs[0] = format!("joint[{}]", idx.saturating_sub(1));
+            }
+            header = segs.join(".");
+            break;
+        }
+    }
+    let tail = parts.into_iter().filter(|p| !p.is_empty()).collect::<Vec<_>>().join(".");
+    Some(if header.is_empty() { tail } else { format!("{header}.{tail}") })
+}
+
+/// Refuse NaN and ±inf anywhere in the file (TOML allows `nan` and `inf`), naming the field.
+fn check_finite_values(file: &str, table: &toml::Table) -> Result<()> {
+    fn walk(file: &str, path: &str, v: &toml::Value) -> Result<()> {
+        match v {
+            toml::Value::Float(x) if !x.is_finite() => Err(Error::Config {
+                file: file.into(),
+                field: path.into(),
+                value: x.to_string(),
+                expected: "a finite number".into(),
+            }),
+            toml::Value::Array(a) => {
+                // An array of tables is `joint[i]`; an array of numbers is `com[k]`.
+                a.iter().enumerate().try_for_each(|(i, x)| walk(file, &format!("{path}[{i}]"), x))
+            }
+            toml::Value::Table(t) => t.iter().try_for_each(|(k, x)| walk(file, &if path.is_empty() { k.clone() } else { format!("{path}.{k}") }, x)),
+            _ => Ok(()),
+        }
+    }
+    table.iter().try_for_each(|(k, v)| walk(file, k, v))
+}
+
 /// Parse an arm file's text. `file` is used in error messages.
 pub fn model_from_toml_str(text: &str, file: &str) -> Result<Model> {
     let spec: ArmFile = toml::from_str(text).map_err(|e| toml_error(file, text, e))?;
+    let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(file, text, e))?;
+    check_finite_values(file, &table)?;
     build(spec, file)
 }
 
@@ -410,3 +512,70 @@ pub fn paper_model() -> Model {
 
 /// The text of the shipped paper-arm file.
 pub const PAPER_ARM_TOML: &str = include_str!("../data/paper_arm.toml");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ONE: &str = "[[joint]]\ndh = { alpha = 0.0, a = 0.0, d = 0.0 }\nfriction = { coulomb = [1.0, 0.0], viscous = [0.1, 0.0], exponent = [1.0, 0.0] }\n[joint.link]\nmass = 1.0\ncom = [0.1, 0.0, 0.0]\ninertia = [0.01, 0, 0, 0.01, 0, 0.01]\n";
+
+    fn config_err(text: &str) -> (String, String, String) {
+        match model_from_toml_str(text, "t.toml") {
+            Err(Error::Config { file, field, value, expected }) => {
+                assert_eq!(file, "t.toml");
+                (field, value, expected)
+            }
+            other => panic!("expected a ConfigError, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_base_file_loads() {
+        model_from_toml_str(ONE, "t.toml").unwrap();
+    }
+
+    #[test]
+    fn extra_or_missing_array_elements_are_refused_naming_the_field() {
+        let (f, v, e) = config_err(&ONE.replace("com = [0.1, 0.0, 0.0]", "com = [0.1, 0.0, 0.0, 7.0]"));
+        assert_eq!(f, "joint[0].link.com");
+        assert_eq!(v, "[0.1, 0.0, 0.0, 7.0]");
+        assert!(e.contains("exactly 3"), "{e}");
+        let (f, _, e) = config_err(&ONE.replace("coulomb = [1.0, 0.0]", "coulomb = [1.0, 0.0, 5.0]"));
+        assert_eq!(f, "joint[0].friction.coulomb");
+        assert!(e.contains("invalid length 3") && e.contains("exactly 2"), "{e}");
+        let (f, _, _) = config_err(&format!("gravity = [0, 0, -9.8, 1]\n{ONE}"));
+        assert_eq!(f, "gravity");
+        let (f, _, _) = config_err(&ONE.replace("inertia = [0.01, 0, 0, 0.01, 0, 0.01]", "inertia = [0.01, 0, 0, 0.01, 0]"));
+        assert_eq!(f, "joint[0].link.inertia");
+        let (f, _, _) = config_err(&format!("{ONE}[[joint]]\naxis = [0, 0, 1, 0]\n[joint.link]\nmass = 1.0\ninertia = [1,0,0,1,0,1]\n"));
+        assert_eq!(f, "joint[1].axis");
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_naming_the_field() {
+        for (from, to, field) in [
+            ("alpha = 0.0", "alpha = nan", "joint[0].dh.alpha"),
+            ("com = [0.1, 0.0, 0.0]", "com = [0.1, inf, 0.0]", "joint[0].link.com[1]"),
+            ("mass = 1.0", "mass = -inf", "joint[0].link.mass"),
+        ] {
+            let (f, v, e) = config_err(&ONE.replace(from, to));
+            assert_eq!(f, field);
+            assert!(v.contains("NaN") || v.contains("inf"), "{v}");
+            assert_eq!(e, "a finite number");
+        }
+        for head in ["gravity = [0, 0, nan]", "[water]\ncurrent = [inf, 0, 0]"] {
+            let (f, _, _) = config_err(&format!("{head}\n{ONE}"));
+            assert!(f == "gravity[2]" || f == "water.current[0]", "{f}");
+        }
+        let rpy = ONE.replace("dh = { alpha = 0.0, a = 0.0, d = 0.0 }", "origin = { xyz = [0, 0, 0], rpy = [0, nan, 0] }");
+        assert_eq!(config_err(&rpy).0, "joint[0].origin.rpy[1]");
+    }
+
+    #[test]
+    fn friction_valid_at_no_temperature_is_refused() {
+        // f_c = −1 N·m at every temperature.
+        let (f, _, e) = config_err(&ONE.replace("coulomb = [1.0, 0.0]", "coulomb = [-1.0, 0.0]"));
+        assert_eq!(f, "joint[0].friction");
+        assert!(e.contains("≥ 0"), "{e}");
+    }
+}

@@ -28,6 +28,17 @@ pub enum Error {
         /// The bad value.
         value: f64,
     },
+    /// A computation on finite inputs produced NaN or infinity (inputs too large for finite
+    /// arithmetic, e.g. |q̇| = 1e300): never returned silently.
+    #[error("{what}: result[{index}] is {value}: the inputs are too large for finite arithmetic")]
+    NonFiniteResult {
+        /// Which computation.
+        what: String,
+        /// Index of the first bad entry of the (flattened) result.
+        index: usize,
+        /// The bad value.
+        value: f64,
+    },
     /// A parameter outside its valid range.
     #[error("{name} = {value}: expected {expected}")]
     InvalidParameter {
@@ -51,12 +62,16 @@ pub enum Error {
         expected: String,
     },
     /// A URDF that does not parse or does not describe a supported arm.
-    #[error("{file}: {message}")]
+    #[error("{file}: {field} = {value}: {expected}")]
     Urdf {
-        /// The file.
+        /// The file (or `<string>`).
         file: String,
-        /// What is wrong.
-        message: String,
+        /// The element and attribute, e.g. `link 'forearm' inertial mass`, or `document`.
+        field: String,
+        /// The offending value, as text.
+        value: String,
+        /// What was expected, or what is wrong.
+        expected: String,
     },
     /// A file could not be read or written.
     #[error("{path}: {message}")]
@@ -108,4 +123,32 @@ pub fn check_finite(name: &str, x: &[f64]) -> Result<()> {
 pub fn check_vec(name: &str, x: &[f64], expected: usize) -> Result<()> {
     check_len(name, x, expected)?;
     check_finite(name, x)
+}
+
+/// Check that every entry of a computed result is finite (a [`Error::NonFiniteResult`] otherwise).
+pub fn check_result(what: &str, x: &[f64]) -> Result<()> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(Error::NonFiniteResult { what: what.to_string(), index, value: x[index] }),
+        None => Ok(()),
+    }
+}
+
+/// The most memory (bytes) one request may ask the core to allocate: 1 GiB.
+pub const MAX_ALLOCATION_BYTES: f64 = (1u64 << 30) as f64;
+
+/// Refuse a request that would allocate more than [`MAX_ALLOCATION_BYTES`]: `bytes` is what it
+/// needs, `name` and `value` the argument that sets it.
+pub fn check_allocation(name: &str, value: f64, bytes: f64) -> Result<()> {
+    if bytes.is_finite() && bytes <= MAX_ALLOCATION_BYTES {
+        return Ok(());
+    }
+    Err(Error::InvalidParameter {
+        name: name.to_string(),
+        value: value.to_string(),
+        expected: format!(
+            "a request needing at most {} MiB (this one needs {:.3e} bytes)",
+            MAX_ALLOCATION_BYTES / (1u64 << 20) as f64,
+            bytes
+        ),
+    })
 }

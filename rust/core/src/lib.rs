@@ -28,6 +28,7 @@ pub mod control;
 pub mod model;
 pub mod observation;
 pub mod sim;
+pub mod temperature;
 pub mod trajectory;
 pub mod urdf;
 

@@ -199,6 +199,20 @@ impl Model {
                 return Err(bad(&format!("joints[{i}].velocity_limit"), j.velocity_limit.to_string(), "> 0 rad/s"));
             }
             j.friction.validate(&format!("joints[{i}].friction"))?;
+            let placement = j.placement_rotation.iter().chain(j.placement_translation.iter());
+            if placement.clone().any(|v| !v.is_finite()) {
+                return Err(bad(&format!("joints[{i}].placement"), format!("{:?}", placement.collect::<Vec<_>>()), "finite numbers"));
+            }
+        }
+        crate::temperature::check_joints(&joints)?;
+        for (what, v) in [("gravity", &gravity), ("current", &current)] {
+            crate::error::check_finite(what, v.as_slice())?;
+        }
+        for (i, l) in links.iter().enumerate() {
+            crate::error::check_finite(&format!("links[{i}].com"), l.com.as_slice())?;
+            if let Some(c) = &l.cylinder {
+                crate::error::check_finite(&format!("links[{i}].cylinder.start"), c.start.as_slice())?;
+            }
         }
         let mut m = Model {
             name,
@@ -297,6 +311,11 @@ impl Model {
         let n = self.dof();
         crate::error::check_vec("mass_scale", mass_scale, n)?;
         crate::error::check_vec("friction_scale", friction_scale, n)?;
+        for (name, v) in [("mass_scale", mass_scale), ("friction_scale", friction_scale), ("drag_scale", &[drag_scale][..]), ("added_mass_scale", &[added_mass_scale][..])] {
+            if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+                return Err(crate::Error::InvalidParameter { name: name.into(), value: x.to_string(), expected: "finite factors ≥ 0".into() });
+            }
+        }
         let mut m = self.clone();
         for (l, s) in m.links.iter_mut().zip(mass_scale) {
             l.mass *= s;

@@ -139,7 +139,7 @@ impl Simulator {
 
     /// Set the temperature schedule.
     pub fn set_temperature(&mut self, t: TemperatureSchedule) -> Result<()> {
-        t.validate()?;
+        self.model.check_temperature_schedule(&t)?;
         self.temperature = t;
         Ok(())
     }

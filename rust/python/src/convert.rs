@@ -1,14 +1,253 @@
-//! Argument conversion: numpy float64 arrays (fast path) or any array-like, checked for
-//! length and finiteness, copied into stack buffers (no allocation for dof ≤ 12).
+//! Argument conversion at the Python boundary, in one place.
+//!
+//! - Arrays: numpy float64 arrays (fast path) or any array-like of real numbers, checked for
+//!   dtype (complex, string and object arrays are refused, never truncated), shape, length and
+//!   finiteness, copied into stack buffers (no allocation for dof ≤ 12). The caller passes the
+//!   argument's name.
+//! - Scalars and small values: the argument types [`Real`], [`Vec3`], [`PathArg`], [`Seed`],
+//!   [`Count`], [`Flag`], [`Text`], [`RealList`], [`FlagList`] replace PyO3's own extraction
+//!   (whose messages name no argument: "must be real number, not str"). Their errors are
+//!   `underwater_arm.errors` exceptions saying what was expected and what was given; PyO3 then
+//!   tells the exception which argument it was processing (`add_note("while processing
+//!   'x'")`), and `InputError.add_note` puts that name in front of the message and in `.name`
+//!   (python/underwater_arm/errors.py). So every message names the argument.
 
-use crate::errors::to_py;
+use crate::errors::{to_py, unnamed};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyComplex, PyFloat, PyInt, PyString};
 use uwarm_core::error::check_finite;
 use uwarm_core::Error;
 
 /// Stack buffer for one joint vector.
 pub type Buf = [f64; uwarm_core::model::MAX_DOF];
+
+/// A short description of a value for messages: its type and a short repr.
+pub fn describe(obj: &Bound<'_, PyAny>) -> String {
+    let ty = obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "object".into());
+    format!("{ty} {}", short_repr(obj))
+}
+
+/// A real scalar: float, int or a numpy real scalar. Bool, complex, str and anything else are
+/// refused (`InputTypeError`); an int too large for a float is an `InvalidParameterError`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Real(pub f64);
+
+impl<'py> FromPyObject<'_, 'py> for Real {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        if let Ok(f) = obj.cast::<PyFloat>() {
+            return Ok(Real(f.value()));
+        }
+        let refuse = || unnamed("InputTypeError", "a real number (float or int)", describe(&obj));
+        if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyComplex>() || obj.is_instance_of::<PyString>() {
+            return Err(refuse());
+        }
+        if obj.is_instance_of::<PyInt>() {
+            return obj.extract::<f64>().map(Real).map_err(|_| {
+                unnamed("InvalidParameterError", "a real number within ±1.8e308", describe(&obj))
+            });
+        }
+        // numpy scalars: only real kinds (a complex scalar's __float__ would drop the imaginary part).
+        if let Ok(dtype) = obj.getattr("dtype") {
+            let kind: String = dtype.getattr("kind").and_then(|k| k.extract()).unwrap_or_default();
+            if !matches!(kind.as_str(), "f" | "i" | "u") || obj.getattr("ndim").and_then(|d| d.extract::<usize>()).unwrap_or(1) != 0 {
+                return Err(refuse());
+            }
+        } else if obj.hasattr("imag").unwrap_or(false) && !obj.hasattr("__index__").unwrap_or(false) {
+            // Other complex-like numbers.
+            let imag = obj.getattr("imag").and_then(|i| i.extract::<f64>()).unwrap_or(1.0);
+            if imag != 0.0 {
+                return Err(refuse());
+            }
+        }
+        obj.extract::<f64>().map(Real).map_err(|_| refuse())
+    }
+}
+
+/// Three real numbers (a tuple, list or array), e.g. a gravity or current vector; finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vec3(pub [f64; 3]);
+
+impl<'py> FromPyObject<'_, 'py> for Vec3 {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        let v = real_array(&obj).map_err(|r| r.unnamed())?;
+        if v.ndim != 1 || v.data.len() != 3 {
+            return Err(unnamed("ShapeError", "3 real numbers", format!("shape {:?}", v.shape)));
+        }
+        if let Some(x) = v.data.iter().find(|x| !x.is_finite()) {
+            return Err(unnamed("NonFiniteError", "3 finite numbers", format!("{x} in {:?}", v.data)));
+        }
+        Ok(Vec3([v.data[0], v.data[1], v.data[2]]))
+    }
+}
+
+/// A file path: str or os.PathLike (bytes are refused: the paths are text).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathArg(pub std::path::PathBuf);
+
+impl<'py> FromPyObject<'_, 'py> for PathArg {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        let refuse = || unnamed("InputTypeError", "a path (str or os.PathLike)", describe(&obj));
+        let py = obj.py();
+        let s = py.import("os").and_then(|os| os.call_method1("fspath", (&*obj,))).map_err(|_| refuse())?;
+        let s: String = s.extract().map_err(|_| refuse())?;
+        Ok(PathArg(s.into()))
+    }
+}
+
+/// An integer in [lo, hi] from an int or numpy integer (not bool, not float).
+fn bounded_int(obj: &Borrowed<'_, '_, PyAny>, expected: &str, hi: u128) -> PyResult<u128> {
+    let refuse_type = || unnamed("InputTypeError", expected, describe(obj));
+    if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyFloat>() {
+        return Err(refuse_type());
+    }
+    let idx = obj.call_method0("__index__").map_err(|_| refuse_type())?;
+    match idx.extract::<i128>() {
+        Ok(v) if v >= 0 && (v as u128) <= hi => Ok(v as u128),
+        _ => Err(unnamed("InvalidParameterError", expected, short_repr(&idx))),
+    }
+}
+
+/// A seed: an integer in [0, 2⁶⁴ − 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seed(pub u64);
+
+impl<'py> FromPyObject<'_, 'py> for Seed {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        bounded_int(&obj, "an integer seed in [0, 2**64 - 1]", u64::MAX as u128).map(|v| Seed(v as u64))
+    }
+}
+
+/// A count or size: an integer in [0, 2⁶³ − 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Count(pub usize);
+
+impl<'py> FromPyObject<'_, 'py> for Count {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        bounded_int(&obj, "a non-negative integer", (isize::MAX as u128).min(usize::MAX as u128)).map(|v| Count(v as usize))
+    }
+}
+
+/// A flag: bool or numpy.bool_.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flag(pub bool);
+
+impl<'py> FromPyObject<'_, 'py> for Flag {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        obj.extract::<bool>().map(Flag).map_err(|_| unnamed("InputTypeError", "a bool", describe(&obj)))
+    }
+}
+
+/// A string.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Text(pub String);
+
+impl<'py> FromPyObject<'_, 'py> for Text {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        match obj.cast::<PyString>() {
+            Ok(s) => Ok(Text(s.to_str().map_err(|_| unnamed("InputTypeError", "a str", describe(&obj)))?.to_string())),
+            Err(_) => Err(unnamed("InputTypeError", "a str", describe(&obj))),
+        }
+    }
+}
+
+/// A 1-D list of real numbers (any length; finiteness is the callee's).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RealList(pub Vec<f64>);
+
+impl<'py> FromPyObject<'_, 'py> for RealList {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        let v = real_array(&obj).map_err(|r| r.unnamed())?;
+        if v.ndim != 1 {
+            return Err(unnamed("ShapeError", "a 1-D sequence of real numbers", format!("shape {:?}", v.shape)));
+        }
+        Ok(RealList(v.data))
+    }
+}
+
+/// A 1-D list of bools.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlagList(pub Vec<bool>);
+
+impl<'py> FromPyObject<'_, 'py> for FlagList {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        let refuse = || unnamed("InputTypeError", "a sequence of bools", describe(&obj));
+        if obj.is_instance_of::<PyString>() {
+            return Err(refuse());
+        }
+        let mut out = vec![];
+        for item in obj.try_iter().map_err(|_| refuse())? {
+            let item = item.map_err(|_| refuse())?;
+            out.push(item.extract::<bool>().map_err(|_| refuse())?);
+        }
+        Ok(FlagList(out))
+    }
+}
+
+/// Why an array-like was refused, before the argument's name is known.
+pub struct Refusal {
+    cls: &'static str,
+    expected: String,
+    got: String,
+}
+
+impl Refusal {
+    fn unnamed(self) -> PyErr {
+        unnamed(self.cls, &self.expected, self.got)
+    }
+    fn named(self, name: &str) -> PyErr {
+        crate::errors::named(self.cls, name, &self.expected, self.got)
+    }
+}
+
+/// A real array-like as a flat row-major Vec with its shape.
+pub struct RealArray {
+    /// The entries, row-major.
+    pub data: Vec<f64>,
+    /// Number of dimensions.
+    pub ndim: usize,
+    /// Shape.
+    pub shape: Vec<usize>,
+}
+
+/// Any array-like of real numbers (bool, int, float dtypes) as float64; complex, str, bytes,
+/// object and other dtypes are refused, never truncated or parsed.
+pub fn real_array(obj: &Bound<'_, PyAny>) -> Result<RealArray, Refusal> {
+    let refuse = |got: String| Refusal { cls: "InputTypeError", expected: "an array-like of real numbers".into(), got };
+    let py = obj.py();
+    let np = py.import("numpy").map_err(|_| refuse("numpy unavailable".into()))?;
+    if obj.is_instance_of::<PyString>() {
+        return Err(refuse(describe(obj)));
+    }
+    let arr = np.call_method1("asarray", (obj,)).map_err(|_| refuse(describe(obj)))?;
+    let dtype = arr.getattr("dtype").map_err(|_| refuse(describe(obj)))?;
+    let kind: String = dtype.getattr("kind").and_then(|k| k.extract()).unwrap_or_default();
+    if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
+        let what = match kind.as_str() {
+            "c" => "complex numbers".to_string(),
+            _ => format!("dtype {}", dtype.str().map(|s| s.to_string()).unwrap_or_default()),
+        };
+        return Err(refuse(format!("{what}: {}", short_repr(obj))));
+    }
+    let arr = arr.call_method1("astype", ("float64",)).map_err(|_| refuse(describe(obj)))?;
+    let untyped = arr.cast::<numpy::PyUntypedArray>().map_err(|_| refuse(describe(obj)))?;
+    let shape = untyped.shape().to_vec();
+    let ndim = shape.len();
+    let flat = arr.call_method0("ravel").map_err(|_| refuse(describe(obj)))?;
+    let flat = flat.cast::<PyArray1<f64>>().map_err(|_| refuse(describe(obj)))?;
+    let ro = flat.readonly();
+    let data = ro.as_array().iter().copied().collect();
+    Ok(RealArray { data, ndim, shape })
+}
 
 /// Read a 1-D vector of exactly `n` finite floats into `buf`.
 pub fn read_into(obj: &Bound<'_, PyAny>, name: &str, n: usize, buf: &mut Buf) -> PyResult<()> {
@@ -33,23 +272,17 @@ fn fill(s: &[f64], name: &str, n: usize, buf: &mut Buf) -> PyResult<()> {
     Ok(())
 }
 
-/// Any 1-D array-like of floats to a Vec (not checked for finiteness).
+/// Any 1-D array-like of real numbers to a Vec (not checked for finiteness).
 pub fn to_vec(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
-    let py = obj.py();
-    let np = py.import("numpy")?;
-    let arr = np.call_method1("asarray", (obj, "float64")).map_err(|_| {
-        crate::errors::invalid(name, short_repr(obj), "an array-like of floats")
-    })?;
-    let arr = arr.cast::<PyArray1<f64>>().map_err(|_| {
-        let ndim = arr.cast::<numpy::PyUntypedArray>().map(|a| a.ndim()).unwrap_or(0);
-        to_py(Error::InvalidParameter {
+    let a = real_array(obj).map_err(|r| r.named(name))?;
+    if a.ndim != 1 {
+        return Err(to_py(Error::InvalidParameter {
             name: name.into(),
-            value: format!("an array with {ndim} dimensions"),
+            value: format!("an array with {} dimensions", a.ndim),
             expected: "a 1-D array".into(),
-        })
-    })?;
-    let ro = arr.readonly();
-    Ok(ro.as_array().iter().copied().collect())
+        }));
+    }
+    Ok(a.data)
 }
 
 /// A finite 1-D vector of length `n` as a Vec.
@@ -66,20 +299,86 @@ pub fn vec_n(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>>
 
 /// A finite 2-D (rows × cols) array as a row-major Vec, with its shape.
 pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, usize, usize)> {
-    let py = obj.py();
-    let np = py.import("numpy")?;
-    let arr = np
-        .call_method1("asarray", (obj, "float64"))
-        .map_err(|_| crate::errors::invalid(name, short_repr(obj), "a 2-D array-like of floats"))?;
-    let arr = arr.cast::<numpy::PyArray2<f64>>().map_err(|_| {
-        crate::errors::invalid(name, short_repr(obj), "a 2-D array (harmonics × dof)")
-    })?;
-    let ro = arr.readonly();
-    let a = ro.as_array();
-    let (r, c) = (a.nrows(), a.ncols());
-    let v: Vec<f64> = a.iter().copied().collect();
-    check_finite(name, &v).map_err(to_py)?;
-    Ok((v, r, c))
+    let a = real_array(obj).map_err(|r| r.named(name))?;
+    if a.ndim != 2 {
+        return Err(crate::errors::invalid(name, format!("an array of shape {:?}", a.shape), "a 2-D array"));
+    }
+    check_finite(name, &a.data).map_err(to_py)?;
+    Ok((a.data, a.shape[0], a.shape[1]))
+}
+
+/// Joint vectors, one (shape (n,)) or a batch (shape (rows, n)), finite, row-major.
+pub struct Rows {
+    /// The entries.
+    pub data: Vec<f64>,
+    /// `None` for a single vector, `Some(rows)` for a batch.
+    pub rows: Option<usize>,
+}
+
+impl Rows {
+    /// Row `r` (the single vector for every r if not batched).
+    #[inline]
+    pub fn row(&self, r: usize, n: usize) -> &[f64] {
+        match self.rows {
+            None => &self.data[..n],
+            Some(_) => &self.data[r * n..(r + 1) * n],
+        }
+    }
+}
+
+/// Read `(n,)` or `(rows, n)` finite real numbers.
+pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
+    if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+        let mut b: Buf = [0.0; uwarm_core::model::MAX_DOF];
+        if n <= b.len() {
+            read_into(arr.as_any(), name, n, &mut b)?;
+            return Ok(Rows { data: b[..n].to_vec(), rows: None });
+        }
+    }
+    let a = real_array(obj).map_err(|r| r.named(name))?;
+    let shape_err = || {
+        to_py(Error::InvalidParameter {
+            name: name.into(),
+            value: format!("an array of shape {:?}", a.shape),
+            expected: format!("shape ({n},) or (N, {n})"),
+        })
+    };
+    let rows = match a.ndim {
+        1 if a.shape[0] == n => None,
+        1 => return Err(to_py(Error::SizeMismatch { name: name.into(), expected: n, got: a.shape[0] })),
+        2 if a.shape[1] == n => Some(a.shape[0]),
+        2 => return Err(to_py(Error::SizeMismatch { name: format!("{name} columns"), expected: n, got: a.shape[1] })),
+        _ => return Err(shape_err()),
+    };
+    if let Some(i) = a.data.iter().position(|v| !v.is_finite()) {
+        let label = match rows {
+            Some(_) => format!("{name}[{}]", i / n),
+            None => name.to_string(),
+        };
+        return Err(to_py(Error::NonFinite { name: label, index: i % n.max(1), value: a.data[i] }));
+    }
+    Ok(Rows { data: a.data, rows })
+}
+
+/// The common number of rows of batched arguments (`None` if none is batched).
+pub fn common_rows(args: &[(&str, &Rows)]) -> PyResult<Option<usize>> {
+    let mut found: Option<(&str, usize)> = None;
+    for (name, r) in args {
+        if let Some(k) = r.rows {
+            match found {
+                None => found = Some((name, k)),
+                Some((first, m)) if m != k => {
+                    return Err(to_py(Error::InvalidParameter {
+                        name: (*name).into(),
+                        value: format!("{k} rows"),
+                        expected: format!("as many rows as {first} ({m}), or a single (dof,) vector"),
+                    }))
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(found.map(|(_, k)| k))
 }
 
 /// A short repr for error messages.

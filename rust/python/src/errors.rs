@@ -36,9 +36,18 @@ pub fn to_py(e: Error) -> PyErr {
                 let _ = attrs.set_item("expected", expected);
                 "ConfigError"
             }
-            Error::Urdf { file, .. } => {
+            Error::Urdf { file, field, value, expected } => {
                 let _ = attrs.set_item("file", file);
+                let _ = attrs.set_item("field", field);
+                let _ = attrs.set_item("value", value);
+                let _ = attrs.set_item("expected", expected);
                 "UrdfError"
+            }
+            Error::NonFiniteResult { what, index, value } => {
+                let _ = attrs.set_item("name", what);
+                let _ = attrs.set_item("index", index);
+                let _ = attrs.set_item("value", value);
+                "NonFiniteError"
             }
             Error::Io { path, .. } => {
                 let _ = attrs.set_item("path", path);
@@ -71,4 +80,32 @@ fn build(py: Python<'_>, cls: &str, msg: &str, attrs: &Bound<'_, PyDict>) -> PyR
 /// An `InvalidParameterError` raised from the bindings' own checks.
 pub fn invalid(name: &str, value: String, expected: &str) -> PyErr {
     to_py(Error::InvalidParameter { name: name.into(), value, expected: expected.into() })
+}
+
+/// An argument error whose argument name is not known here: `name` is None until PyO3's
+/// "while processing 'x'" note arrives (`InputError.add_note` in errors.py fills it in and
+/// prefixes the message). Message: "expected {expected}, got {got}".
+pub fn unnamed(cls: &str, expected: &str, got: String) -> PyErr {
+    Python::attach(|py| {
+        let attrs = PyDict::new(py);
+        let _ = attrs.set_item("name", py.None());
+        let _ = attrs.set_item("expected", expected);
+        let _ = attrs.set_item("got", &got);
+        match build(py, cls, &format!("expected {expected}, got {got}"), &attrs) {
+            Ok(e) | Err(e) => e,
+        }
+    })
+}
+
+/// The same with a known argument name: "{name}: expected {expected}, got {got}".
+pub fn named(cls: &str, name: &str, expected: &str, got: String) -> PyErr {
+    Python::attach(|py| {
+        let attrs = PyDict::new(py);
+        let _ = attrs.set_item("name", name);
+        let _ = attrs.set_item("expected", expected);
+        let _ = attrs.set_item("got", &got);
+        match build(py, cls, &format!("{name}: expected {expected}, got {got}"), &attrs) {
+            Ok(e) | Err(e) => e,
+        }
+    })
 }

@@ -1,12 +1,13 @@
 //! Python bindings of the underwater-arm simulator (`underwater_arm._core`). Thin by design:
 //! argument conversion, error conversion and GIL release; the physics lives in `uwarm-core`.
 
+mod batch;
 mod control;
 mod convert;
 mod env;
 mod errors;
 
-use convert::{read_into, vec_n, Buf};
+use convert::{read_into, vec_n, Buf, Flag, PathArg, Real, Seed, Text, Vec3};
 use errors::{invalid, to_py};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -39,13 +40,21 @@ impl ArmModel {
     fn data(&self) -> std::sync::MutexGuard<'_, Data> {
         self.data.lock().unwrap_or_else(|p| p.into_inner())
     }
-    fn temp(t: f64) -> PyResult<f64> {
-        if t.is_finite() {
-            Ok(t)
-        } else {
-            Err(invalid("temperature", t.to_string(), "a finite temperature in °C"))
-        }
+    /// A temperature (°C) inside the model's valid friction range (docs/model.md §4).
+    fn temp(&self, t: Real) -> PyResult<f64> {
+        self.model.check_temperature("temperature", t.0).map_err(to_py)?;
+        Ok(t.0)
     }
+}
+
+/// Refuse a non-finite result of a single call (inputs too large for finite arithmetic).
+fn finite_result(what: &str, x: &[f64]) -> PyResult<()> {
+    core::error::check_result(what, x).map_err(to_py)
+}
+
+/// A (rows × width) row-major buffer as a numpy array of shape `shape`.
+fn shaped<'py>(py: Python<'py>, v: Vec<f64>, shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
+    Ok(numpy::PyArrayMethods::reshape(&PyArray1::from_vec(py, v), shape.to_vec())?.into_any())
 }
 
 fn breakdown_dict<'py>(py: Python<'py>, b: &core::Breakdown) -> PyResult<Bound<'py, PyDict>> {
@@ -59,6 +68,33 @@ fn breakdown_dict<'py>(py: Python<'py>, b: &core::Breakdown) -> PyResult<Bound<'
     Ok(d)
 }
 
+/// The keys of a torque breakdown, in `breakdown_parts` order.
+const BREAKDOWN_KEYS: [&str; 6] = ["rigid_body", "rotor", "friction", "drag", "added_mass", "buoyancy"];
+
+fn breakdown_parts(b: &core::Breakdown) -> [&[f64]; 6] {
+    [b.rigid_body.as_slice(), b.rotor.as_slice(), b.friction.as_slice(), b.drag.as_slice(), b.added_mass.as_slice(), b.buoyancy.as_slice()]
+}
+
+/// Whether any argument is 2-D (a batch of rows): a 2-D array, or a sequence of sequences.
+fn is_batch(args: &[&Bound<'_, PyAny>]) -> bool {
+    args.iter().any(|a| {
+        if a.cast::<PyArray1<f64>>().is_ok() {
+            return false;
+        }
+        if let Ok(u) = a.cast::<numpy::PyUntypedArray>() {
+            return numpy::PyUntypedArrayMethods::ndim(u) == 2;
+        }
+        if a.cast::<pyo3::types::PyList>().is_ok() || a.cast::<pyo3::types::PyTuple>().is_ok() {
+            if let Ok(first) = a.get_item(0) {
+                return first.cast::<pyo3::types::PyList>().is_ok()
+                    || first.cast::<pyo3::types::PyTuple>().is_ok()
+                    || first.cast::<numpy::PyUntypedArray>().is_ok();
+            }
+        }
+        false
+    })
+}
+
 #[pymethods]
 impl ArmModel {
     /// The seed paper's arm (docs/model.md §2–§9), from the shipped `paper_arm.toml`.
@@ -69,15 +105,15 @@ impl ArmModel {
 
     /// Load an arm file (TOML, format in docs/model-format.md).
     #[staticmethod]
-    fn from_file(path: std::path::PathBuf) -> PyResult<Self> {
-        core::model_from_file(&path).map(ArmModel::wrap).map_err(to_py)
+    fn from_file(path: PathArg) -> PyResult<Self> {
+        core::model_from_file(&path.0).map(ArmModel::wrap).map_err(to_py)
     }
 
     /// Parse an arm file's text.
     #[staticmethod]
-    #[pyo3(signature = (text, name = "<string>"))]
-    fn from_toml_string(text: &str, name: &str) -> PyResult<Self> {
-        core::model_from_toml_str(text, name).map(ArmModel::wrap).map_err(to_py)
+    #[pyo3(signature = (text, name = Text("<string>".into())))]
+    fn from_toml_string(text: Text, name: Text) -> PyResult<Self> {
+        core::model_from_toml_str(&text.0, &name.0).map(ArmModel::wrap).map_err(to_py)
     }
 
     /// The text of the paper arm's data file.
@@ -89,34 +125,34 @@ impl ArmModel {
     /// Import a URDF (serial chain of revolute/continuous joints; fixed joints merged).
     /// In air unless `water_density` > 0.
     #[staticmethod]
-    #[pyo3(signature = (path, gravity = (0.0, 0.0, -9.81), *, water_density = 0.0, link_density = None,
-        cylinders_from_collision = false, drag_coefficient = 1.2, added_mass_coefficient = 1.0,
-        current = (0.0, 0.0, 0.0), dt = 0.001, velocity_limit = 20.0))]
+    #[pyo3(signature = (path, gravity = Vec3([0.0, 0.0, -9.81]), *, water_density = Real(0.0), link_density = None,
+        cylinders_from_collision = Flag(false), drag_coefficient = Real(1.2), added_mass_coefficient = Real(1.0),
+        current = Vec3([0.0; 3]), dt = Real(0.001), velocity_limit = Real(20.0)))]
     #[allow(clippy::too_many_arguments)]
     fn from_urdf(
-        path: std::path::PathBuf,
-        gravity: (f64, f64, f64),
-        water_density: f64,
-        link_density: Option<f64>,
-        cylinders_from_collision: bool,
-        drag_coefficient: f64,
-        added_mass_coefficient: f64,
-        current: (f64, f64, f64),
-        dt: f64,
-        velocity_limit: f64,
+        path: PathArg,
+        gravity: Vec3,
+        water_density: Real,
+        link_density: Option<Real>,
+        cylinders_from_collision: Flag,
+        drag_coefficient: Real,
+        added_mass_coefficient: Real,
+        current: Vec3,
+        dt: Real,
+        velocity_limit: Real,
     ) -> PyResult<Self> {
         let opts = core::urdf::UrdfOptions {
-            gravity: nalgebra::Vector3::new(gravity.0, gravity.1, gravity.2),
-            water_density,
-            link_density,
-            cylinders_from_collision,
-            drag_coefficient,
-            added_mass_coefficient,
-            current: nalgebra::Vector3::new(current.0, current.1, current.2),
-            dt,
-            velocity_limit,
+            gravity: nalgebra::Vector3::from(gravity.0),
+            water_density: water_density.0,
+            link_density: link_density.map(|r| r.0),
+            cylinders_from_collision: cylinders_from_collision.0,
+            drag_coefficient: drag_coefficient.0,
+            added_mass_coefficient: added_mass_coefficient.0,
+            current: nalgebra::Vector3::from(current.0),
+            dt: dt.0,
+            velocity_limit: velocity_limit.0,
         };
-        core::urdf::model_from_urdf(&path, &opts).map(ArmModel::wrap).map_err(to_py)
+        core::urdf::model_from_urdf(&path.0, &opts).map(ArmModel::wrap).map_err(to_py)
     }
 
     /// Number of joints.
@@ -194,12 +230,14 @@ impl ArmModel {
     #[pyo3(signature = (*, hydrodynamics = None, drag = None, added_mass = None, buoyancy = None, friction = None))]
     fn with_effects(
         &self,
-        hydrodynamics: Option<bool>,
-        drag: Option<bool>,
-        added_mass: Option<bool>,
-        buoyancy: Option<bool>,
-        friction: Option<bool>,
+        hydrodynamics: Option<Flag>,
+        drag: Option<Flag>,
+        added_mass: Option<Flag>,
+        buoyancy: Option<Flag>,
+        friction: Option<Flag>,
     ) -> Self {
+        let f = |o: Option<Flag>| o.map(|x| x.0);
+        let (hydrodynamics, drag, added_mass, buoyancy, friction) = (f(hydrodynamics), f(drag), f(added_mass), f(buoyancy), f(friction));
         let mut e = self.model.effects;
         if let Some(h) = hydrodynamics {
             e.drag = h;
@@ -213,9 +251,9 @@ impl ArmModel {
     }
 
     /// The dry model of the identification (docs/model.md §10): no drag, added mass or buoyancy.
-    #[pyo3(signature = (*, friction = true))]
-    fn dry(&self, friction: bool) -> Self {
-        let e = if friction { Effects::dry() } else { Effects::dry_frictionless() };
+    #[pyo3(signature = (*, friction = Flag(true)))]
+    fn dry(&self, friction: Flag) -> Self {
+        let e = if friction.0 { Effects::dry() } else { Effects::dry_frictionless() };
         ArmModel::wrap(self.model.with_effects(e))
     }
 
@@ -226,71 +264,122 @@ impl ArmModel {
     }
 
     /// A copy with another time step (s).
-    fn with_dt(&self, dt: f64) -> PyResult<Self> {
-        self.model.with_dt(dt).map(ArmModel::wrap).map_err(to_py)
+    fn with_dt(&self, dt: Real) -> PyResult<Self> {
+        self.model.with_dt(dt.0).map(ArmModel::wrap).map_err(to_py)
     }
 
     /// A copy with scaled parameters (domain randomisation): per-link mass/inertia factors,
     /// per-joint friction factors, and C_D, C_A factors.
-    #[pyo3(signature = (mass_scale, friction_scale, drag_scale = 1.0, added_mass_scale = 1.0))]
-    fn scaled(&self, mass_scale: &Bound<'_, PyAny>, friction_scale: &Bound<'_, PyAny>, drag_scale: f64, added_mass_scale: f64) -> PyResult<Self> {
+    #[pyo3(signature = (mass_scale, friction_scale, drag_scale = Real(1.0), added_mass_scale = Real(1.0)))]
+    fn scaled(&self, mass_scale: &Bound<'_, PyAny>, friction_scale: &Bound<'_, PyAny>, drag_scale: Real, added_mass_scale: Real) -> PyResult<Self> {
         let n = self.model.dof();
         let ms = vec_n(mass_scale, "mass_scale", n)?;
         let fs = vec_n(friction_scale, "friction_scale", n)?;
-        self.model.scaled(&ms, &fs, drag_scale, added_mass_scale).map(ArmModel::wrap).map_err(to_py)
+        self.model.scaled(&ms, &fs, drag_scale.0, added_mass_scale.0).map(ArmModel::wrap).map_err(to_py)
     }
 
     /// Inverse dynamics τ(q, q̇, q̈) of every effect the model has (N·m), eqs. (11)–(13),
-    /// (18)–(24), (33). Temperature K in °C for the friction law.
-    #[pyo3(signature = (q, qd, qdd, temperature = 25.0))]
+    /// (18)–(24), (33). Temperature K in °C for the friction law. Each of q, qd, qdd is (dof,)
+    /// or (N, dof); with any batched, the result is (N, dof), computed without the GIL.
+    #[pyo3(signature = (q, qd, qdd, temperature = Real(25.0)))]
     fn inverse_dynamics<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
-        temperature: f64,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        temperature: Real,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.model.dof();
+        let t = self.temp(temperature)?;
+        if is_batch(&[q, qd, qdd]) {
+            let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
+            let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
+            let out = batch::run(py, &self.model, "inverse_dynamics", rows, n, |m, d, r, o| {
+                o.copy_from_slice(core::rnea(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?.as_slice());
+                Ok(())
+            })?;
+            return shaped(py, out, &[rows, n]);
+        }
         let (mut bq, mut bv, mut ba) = (buf(), buf(), buf());
         read_into(q, "q", n, &mut bq)?;
         read_into(qd, "qd", n, &mut bv)?;
         read_into(qdd, "qdd", n, &mut ba)?;
-        let t = Self::temp(temperature)?;
         let mut d = self.data();
         let tau = core::rnea(&self.model, &mut d, &bq[..n], &bv[..n], &ba[..n], t).map_err(to_py)?;
-        Ok(PyArray1::from_slice(py, tau.as_slice()))
+        finite_result("inverse_dynamics", tau.as_slice())?;
+        Ok(PyArray1::from_slice(py, tau.as_slice()).into_any())
     }
 
     /// The inverse-dynamics torque split by effect: dict of arrays "rigid_body", "rotor",
     /// "friction", "drag", "added_mass", "buoyancy" (N·m), summing to inverse_dynamics.
-    #[pyo3(signature = (q, qd, qdd, temperature = 25.0))]
+    /// Batched like `inverse_dynamics`: each array is then (N, dof).
+    #[pyo3(signature = (q, qd, qdd, temperature = Real(25.0)))]
     fn torque_breakdown<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
-        temperature: f64,
+        temperature: Real,
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.model.dof();
+        let t = self.temp(temperature)?;
+        if is_batch(&[q, qd, qdd]) {
+            let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
+            let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
+            let out = batch::run(py, &self.model, "torque_breakdown", rows, 6 * n, |m, d, r, o| {
+                let b = core::rnea_breakdown(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?;
+                for (k, part) in breakdown_parts(b).iter().enumerate() {
+                    o[k * n..(k + 1) * n].copy_from_slice(part);
+                }
+                Ok(())
+            })?;
+            let dict = PyDict::new(py);
+            for (k, key) in BREAKDOWN_KEYS.iter().enumerate() {
+                let mut part = Vec::with_capacity(rows * n);
+                for r in 0..rows {
+                    part.extend_from_slice(&out[r * 6 * n + k * n..r * 6 * n + (k + 1) * n]);
+                }
+                dict.set_item(key, shaped(py, part, &[rows, n])?)?;
+            }
+            return Ok(dict);
+        }
         let (mut bq, mut bv, mut ba) = (buf(), buf(), buf());
         read_into(q, "q", n, &mut bq)?;
         read_into(qd, "qd", n, &mut bv)?;
         read_into(qdd, "qdd", n, &mut ba)?;
-        let t = Self::temp(temperature)?;
         let mut d = self.data();
         let b = core::rnea_breakdown(&self.model, &mut d, &bq[..n], &bv[..n], &ba[..n], t).map_err(to_py)?;
+        for part in breakdown_parts(b) {
+            finite_result("torque_breakdown", part)?;
+        }
         breakdown_dict(py, b)
     }
 
-    /// Mass matrix M_RB + M_A + diag(I_motor) (kg·m², dof × dof).
-    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    /// Mass matrix M_RB + M_A + diag(I_motor) (kg·m², dof × dof); q of shape (N, dof) gives
+    /// (N, dof, dof), computed without the GIL.
+    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let n = self.model.dof();
+        if is_batch(&[q]) {
+            let q = convert::rows(q, "q", n)?;
+            let rows = q.rows.unwrap_or(1);
+            let out = batch::run(py, &self.model, "mass_matrix", rows, n * n, |m, d, r, o| {
+                let mm = core::crba(m, d, q.row(r, n))?;
+                for i in 0..n {
+                    for j in 0..n {
+                        o[i * n + j] = mm[(i, j)];
+                    }
+                }
+                Ok(())
+            })?;
+            return shaped(py, out, &[rows, n, n]);
+        }
         let mut bq = buf();
         read_into(q, "q", n, &mut bq)?;
         let mut d = self.data();
         let m = core::crba(&self.model, &mut d, &bq[..n]).map_err(to_py)?;
+        finite_result("mass_matrix", m.as_slice())?;
         let out = PyArray2::<f64>::zeros(py, [n, n], false);
         {
             let mut rw = numpy::PyArrayMethods::readwrite(&out);
@@ -301,7 +390,7 @@ impl ArmModel {
                 }
             }
         }
-        Ok(out)
+        Ok(out.into_any())
     }
 
     /// Net-weight torques G(q) (weight minus buoyancy) (N·m).
@@ -311,41 +400,53 @@ impl ArmModel {
         read_into(q, "q", n, &mut bq)?;
         let mut d = self.data();
         let g = core::generalized_gravity(&self.model, &mut d, &bq[..n]).map_err(to_py)?;
+        finite_result("generalized_gravity", g.as_slice())?;
         Ok(PyArray1::from_slice(py, g.as_slice()))
     }
 
     /// Bias torques n(q, q̇) + τ_f = inverse_dynamics(q, q̇, 0) (N·m).
-    #[pyo3(signature = (q, qd, temperature = 25.0))]
-    fn nonlinear_effects<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, temperature: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    #[pyo3(signature = (q, qd, temperature = Real(25.0)))]
+    fn nonlinear_effects<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, temperature: Real) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.model.dof();
         let (mut bq, mut bv) = (buf(), buf());
         read_into(q, "q", n, &mut bq)?;
         read_into(qd, "qd", n, &mut bv)?;
-        let t = Self::temp(temperature)?;
+        let t = self.temp(temperature)?;
         let mut d = self.data();
         let b = core::nonlinear_effects(&self.model, &mut d, &bq[..n], &bv[..n], t).map_err(to_py)?;
+        finite_result("nonlinear_effects", b.as_slice())?;
         Ok(PyArray1::from_slice(py, b.as_slice()))
     }
 
-    /// Forward dynamics q̈ = M⁻¹(τ − n − τ_f) (rad/s²).
-    #[pyo3(signature = (q, qd, tau, temperature = 25.0))]
+    /// Forward dynamics q̈ = M⁻¹(τ − n − τ_f) (rad/s²). Batched like `inverse_dynamics`.
+    #[pyo3(signature = (q, qd, tau, temperature = Real(25.0)))]
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        temperature: f64,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        temperature: Real,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.model.dof();
+        let t = self.temp(temperature)?;
+        if is_batch(&[q, qd, tau]) {
+            let (q, v, u) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(tau, "tau", n)?);
+            let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("tau", &u)])?.unwrap_or(1);
+            let out = batch::run(py, &self.model, "forward_dynamics", rows, n, |m, d, r, o| {
+                o.copy_from_slice(core::forward_dynamics(m, d, q.row(r, n), v.row(r, n), u.row(r, n), t)?.as_slice());
+                Ok(())
+            })?;
+            return shaped(py, out, &[rows, n]);
+        }
         let (mut bq, mut bv, mut bt) = (buf(), buf(), buf());
         read_into(q, "q", n, &mut bq)?;
         read_into(qd, "qd", n, &mut bv)?;
         read_into(tau, "tau", n, &mut bt)?;
-        let t = Self::temp(temperature)?;
         let mut d = self.data();
         let a = core::forward_dynamics(&self.model, &mut d, &bq[..n], &bv[..n], &bt[..n], t).map_err(to_py)?;
-        Ok(PyArray1::from_slice(py, a.as_slice()))
+        finite_result("forward_dynamics", a.as_slice())?;
+        Ok(PyArray1::from_slice(py, a.as_slice()).into_any())
     }
 
     /// Mechanical energy ½ q̇ᵀM q̇ + V_net(q) (J), added and rotor inertia included.
@@ -355,18 +456,29 @@ impl ArmModel {
         read_into(q, "q", n, &mut bq)?;
         read_into(qd, "qd", n, &mut bv)?;
         let mut d = self.data();
-        core::mechanical_energy(&self.model, &mut d, &bq[..n], &bv[..n]).map_err(to_py)
+        let e = core::mechanical_energy(&self.model, &mut d, &bq[..n], &bv[..n]).map_err(to_py)?;
+        finite_result("mechanical_energy", &[e])?;
+        Ok(e)
     }
 
     /// Friction torque of every joint at speeds `qd` (rad/s) and temperature (°C), eq. (14).
-    #[pyo3(signature = (qd, temperature = 25.0))]
-    fn friction_torque<'py>(&self, py: Python<'py>, qd: &Bound<'py, PyAny>, temperature: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    #[pyo3(signature = (qd, temperature = Real(25.0)))]
+    fn friction_torque<'py>(&self, py: Python<'py>, qd: &Bound<'py, PyAny>, temperature: Real) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.model.dof();
         let mut bv = buf();
         read_into(qd, "qd", n, &mut bv)?;
-        let t = Self::temp(temperature)?;
+        let t = self.temp(temperature)?;
         let v: Vec<f64> = (0..n).map(|i| self.model.joints[i].friction.torque(bv[i], t)).collect();
+        finite_result("friction_torque", &v)?;
         Ok(PyArray1::from_vec(py, v))
+    }
+
+    /// The temperatures (°C) where the friction law is valid, (low, high) (docs/model.md §4):
+    /// every joint's f_c(K), f_v(K), δ(K) ≥ 0 and K ≥ −273.15 °C.
+    #[getter]
+    fn valid_temperature_range(&self) -> (f64, f64) {
+        let [lo, hi] = self.model.valid_temperature_range();
+        (lo, hi)
     }
 
     /// Origins of the base and of every joint frame in the base frame, ((dof+1) × 3) (m).
@@ -401,17 +513,17 @@ impl Disturbance {
     /// A component by kind name: "gaussian", "held" (params: hold s), "ou" (time constant s),
     /// "impulse" (time s, duration s), "step" (time s), "periodic" (frequency Hz, phase rad).
     #[staticmethod]
-    #[pyo3(signature = (kind, scale, mask = None, params = vec![]))]
-    fn by_name(kind: &str, scale: &Bound<'_, PyAny>, mask: Option<Vec<bool>>, params: Vec<f64>) -> PyResult<Self> {
+    #[pyo3(signature = (kind, scale, mask = None, params = convert::RealList(vec![])))]
+    fn by_name(kind: Text, scale: &Bound<'_, PyAny>, mask: Option<convert::FlagList>, params: convert::RealList) -> PyResult<Self> {
         let s = convert::to_vec(scale, "scale")?;
-        let c = core::DisturbanceComponent::by_name(kind, s, mask, &params).map_err(to_py)?;
+        let c = core::DisturbanceComponent::by_name(&kind.0, s, mask.map(|m| m.0), &params.0).map_err(to_py)?;
         Ok(Disturbance { inner: core::Disturbance { components: vec![c] } })
     }
     /// White Gaussian, standard deviation `sigma` per joint (N·m), fresh every step.
     #[staticmethod]
     #[pyo3(signature = (sigma, mask = None))]
-    fn gaussian(sigma: &Bound<'_, PyAny>, mask: Option<Vec<bool>>) -> PyResult<Self> {
-        Self::by_name("gaussian", sigma, mask, vec![])
+    fn gaussian(sigma: &Bound<'_, PyAny>, mask: Option<convert::FlagList>) -> PyResult<Self> {
+        Self::by_name(Text("gaussian".into()), sigma, mask, convert::RealList(vec![]))
     }
     /// The paper's: white Gaussian σ = [5, 20, 15, 10, 8, 5] N·m.
     #[staticmethod]
@@ -426,35 +538,36 @@ impl Disturbance {
     /// Gaussian redrawn every `hold` s.
     #[staticmethod]
     #[pyo3(signature = (sigma, hold, mask = None))]
-    fn held(sigma: &Bound<'_, PyAny>, hold: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
-        Self::by_name("held", sigma, mask, vec![hold])
+    fn held(sigma: &Bound<'_, PyAny>, hold: Real, mask: Option<convert::FlagList>) -> PyResult<Self> {
+        Self::by_name(Text("held".into()), sigma, mask, convert::RealList(vec![hold.0]))
     }
     /// Ornstein–Uhlenbeck (low-pass) noise, stationary std `sigma`, correlation time (s).
     #[staticmethod]
     #[pyo3(signature = (sigma, time_constant, mask = None))]
-    fn ou(sigma: &Bound<'_, PyAny>, time_constant: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
-        Self::by_name("ou", sigma, mask, vec![time_constant])
+    fn ou(sigma: &Bound<'_, PyAny>, time_constant: Real, mask: Option<convert::FlagList>) -> PyResult<Self> {
+        Self::by_name(Text("ou".into()), sigma, mask, convert::RealList(vec![time_constant.0]))
     }
     /// Rectangular pulse of `amplitude` from `time` for `duration` s.
     #[staticmethod]
     #[pyo3(signature = (amplitude, time, duration, mask = None))]
-    fn impulse(amplitude: &Bound<'_, PyAny>, time: f64, duration: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
-        Self::by_name("impulse", amplitude, mask, vec![time, duration])
+    fn impulse(amplitude: &Bound<'_, PyAny>, time: Real, duration: Real, mask: Option<convert::FlagList>) -> PyResult<Self> {
+        Self::by_name(Text("impulse".into()), amplitude, mask, convert::RealList(vec![time.0, duration.0]))
     }
     /// Step of `amplitude` from `time` on.
     #[staticmethod]
     #[pyo3(signature = (amplitude, time, mask = None))]
-    fn step(amplitude: &Bound<'_, PyAny>, time: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
-        Self::by_name("step", amplitude, mask, vec![time])
+    fn step(amplitude: &Bound<'_, PyAny>, time: Real, mask: Option<convert::FlagList>) -> PyResult<Self> {
+        Self::by_name(Text("step".into()), amplitude, mask, convert::RealList(vec![time.0]))
     }
     /// amplitude · sin(2π f t + phase).
     #[staticmethod]
-    #[pyo3(signature = (amplitude, frequency, phase = 0.0, mask = None))]
-    fn periodic(amplitude: &Bound<'_, PyAny>, frequency: f64, phase: f64, mask: Option<Vec<bool>>) -> PyResult<Self> {
-        Self::by_name("periodic", amplitude, mask, vec![frequency, phase])
+    #[pyo3(signature = (amplitude, frequency, phase = Real(0.0), mask = None))]
+    fn periodic(amplitude: &Bound<'_, PyAny>, frequency: Real, phase: Real, mask: Option<convert::FlagList>) -> PyResult<Self> {
+        Self::by_name(Text("periodic".into()), amplitude, mask, convert::RealList(vec![frequency.0, phase.0]))
     }
     /// Every scale times `k`.
-    fn scaled(&self, k: f64) -> PyResult<Self> {
+    fn scaled(&self, k: Real) -> PyResult<Self> {
+        let k = k.0;
         if !(k >= 0.0 && k.is_finite()) {
             return Err(invalid("scale", k.to_string(), "a finite factor ≥ 0"));
         }
@@ -483,21 +596,21 @@ pub struct TemperatureSchedule {
 impl TemperatureSchedule {
     /// Constant K (°C).
     #[staticmethod]
-    fn constant(k: f64) -> PyResult<Self> {
-        let inner = core::TemperatureSchedule::Constant(k);
+    fn constant(k: Real) -> PyResult<Self> {
+        let inner = core::TemperatureSchedule::Constant(k.0);
         inner.validate().map_err(to_py)?;
         Ok(TemperatureSchedule { inner })
     }
     /// Linear from `start` to `end` (°C) over `duration` (s), then held.
     #[staticmethod]
-    fn linear(start: f64, end: f64, duration: f64) -> PyResult<Self> {
-        let inner = core::TemperatureSchedule::Linear { start, end, duration };
+    fn linear(start: Real, end: Real, duration: Real) -> PyResult<Self> {
+        let inner = core::TemperatureSchedule::Linear { start: start.0, end: end.0, duration: duration.0 };
         inner.validate().map_err(to_py)?;
         Ok(TemperatureSchedule { inner })
     }
     /// K at time t (°C).
-    fn at(&self, t: f64) -> f64 {
-        self.inner.at(t)
+    fn at(&self, t: Real) -> f64 {
+        self.inner.at(t.0)
     }
     fn __repr__(&self) -> String {
         format!("TemperatureSchedule({:?})", self.inner)
@@ -511,12 +624,12 @@ fn schedule_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::TemperatureSch
             if let Ok(s) = o.cast::<TemperatureSchedule>() {
                 return Ok(s.get().inner);
             }
-            if let Ok(k) = o.extract::<f64>() {
-                let s = core::TemperatureSchedule::Constant(k);
+            if let Ok(k) = o.extract::<Real>() {
+                let s = core::TemperatureSchedule::Constant(k.0);
                 s.validate().map_err(to_py)?;
                 return Ok(s);
             }
-            Err(invalid("temperature", convert::short_repr(o), "a float (°C) or a TemperatureSchedule"))
+            Err(errors::named("InputTypeError", "temperature", "a real number (°C) or a TemperatureSchedule", convert::describe(o)))
         }
     }
 }
@@ -532,7 +645,7 @@ pub struct FourierTrajectory {
 #[pymethods]
 impl FourierTrajectory {
     #[new]
-    fn new(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>, q_init: &Bound<'_, PyAny>, base_frequency: f64) -> PyResult<Self> {
+    fn new(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>, q_init: &Bound<'_, PyAny>, base_frequency: Real) -> PyResult<Self> {
         let (av, ar, ac) = convert::matrix(a, "a")?;
         let (bv, br, bc) = convert::matrix(b, "b")?;
         if (ar, ac) != (br, bc) {
@@ -542,7 +655,7 @@ impl FourierTrajectory {
         if q.len() != ac {
             return Err(to_py(core::Error::SizeMismatch { name: "q_init".into(), expected: ac, got: q.len() }));
         }
-        core::FourierTrajectory::new(av, bv, q, base_frequency).map(|inner| FourierTrajectory { inner }).map_err(to_py)
+        core::FourierTrajectory::new(av, bv, q, base_frequency.0).map(|inner| FourierTrajectory { inner }).map_err(to_py)
     }
     /// The tracking trajectory of the paper's §4.2/§5: Table 2 × 2.5, q_init = q_c (docs/model.md §9).
     #[staticmethod]
@@ -555,12 +668,12 @@ impl FourierTrajectory {
         FourierTrajectory { inner: core::FourierTrajectory::paper_excitation() }
     }
     /// (q_d, q̇_d, q̈_d) at time t (s).
-    fn __call__<'py>(&self, py: Python<'py>, t: f64) -> Reference<'py> {
-        let (q, v, a) = self.inner.eval(t);
+    fn __call__<'py>(&self, py: Python<'py>, t: Real) -> Reference<'py> {
+        let (q, v, a) = self.inner.eval(t.0);
         (PyArray1::from_vec(py, q), PyArray1::from_vec(py, v), PyArray1::from_vec(py, a))
     }
     /// (q_d, q̇_d, q̈_d) at time t (s).
-    fn eval<'py>(&self, py: Python<'py>, t: f64) -> Reference<'py> {
+    fn eval<'py>(&self, py: Python<'py>, t: Real) -> Reference<'py> {
         self.__call__(py, t)
     }
     /// Sine coefficients (harmonics × dof), rad/s.
@@ -610,29 +723,42 @@ fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<
 pub struct Simulator {
     sim: core::Simulator,
     model_obj: Py<ArmModel>,
+    /// Set by the first reset(): step, rollout and breakdown raise StateError before it.
+    was_reset: bool,
+}
+
+impl Simulator {
+    fn require_reset(&self, what: &str) -> PyResult<()> {
+        if self.was_reset {
+            Ok(())
+        } else {
+            Err(to_py(core::Error::State(format!("{what}() called before reset()"))))
+        }
+    }
 }
 
 #[pymethods]
 impl Simulator {
     #[new]
-    #[pyo3(signature = (model, *, disturbance = None, temperature = None, integrator = "semi_implicit"))]
-    fn new(model: Bound<'_, ArmModel>, disturbance: Option<PyRef<'_, Disturbance>>, temperature: Option<&Bound<'_, PyAny>>, integrator: &str) -> PyResult<Self> {
+    #[pyo3(signature = (model, *, disturbance = None, temperature = None, integrator = Text("semi_implicit".into())))]
+    fn new(model: Bound<'_, ArmModel>, disturbance: Option<PyRef<'_, Disturbance>>, temperature: Option<&Bound<'_, PyAny>>, integrator: Text) -> PyResult<Self> {
         let mut sim = core::Simulator::new(model.get().model.clone());
         if let Some(d) = disturbance {
             sim.set_disturbance(d.inner.clone()).map_err(to_py)?;
         }
         sim.set_temperature(schedule_arg(temperature)?).map_err(to_py)?;
-        sim.integrator = match integrator {
+        sim.integrator = match integrator.0.as_str() {
             "semi_implicit" => core::Integrator::SemiImplicitEuler,
             "rk4" => core::Integrator::Rk4,
             other => return Err(invalid("integrator", format!("{other:?}"), "\"semi_implicit\" or \"rk4\"")),
         };
-        Ok(Simulator { sim, model_obj: model.unbind() })
+        Ok(Simulator { sim, model_obj: model.unbind(), was_reset: false })
     }
 
     /// Start an episode: seed the RNG stream, set (q, q̇) (default zeros), t = 0.
-    #[pyo3(signature = (seed = 0, q = None, qd = None))]
-    fn reset(&mut self, seed: u64, q: Option<&Bound<'_, PyAny>>, qd: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    #[pyo3(signature = (seed = Seed(0), q = None, qd = None))]
+    fn reset(&mut self, seed: Seed, q: Option<&Bound<'_, PyAny>>, qd: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let seed = seed.0;
         let n = self.sim.model.dof();
         let (mut bq, mut bv) = (buf(), buf());
         if let Some(q) = q {
@@ -641,7 +767,9 @@ impl Simulator {
         if let Some(v) = qd {
             read_into(v, "qd", n, &mut bv)?;
         }
-        self.sim.reset(seed, &bq[..n], &bv[..n]).map_err(to_py)
+        self.sim.reset(seed, &bq[..n], &bv[..n]).map_err(to_py)?;
+        self.was_reset = true;
+        Ok(())
     }
 
     /// One step under torque `tau` (N·m). Returns the new state {"q", "qd", "time",
@@ -651,6 +779,7 @@ impl Simulator {
         let n = self.sim.model.dof();
         let mut bt = buf();
         read_into(tau, "tau", n, &mut bt)?;
+        self.require_reset("step")?;
         self.sim.step(&bt[..n]).map_err(to_py)?;
         self.state(py)
     }
@@ -663,6 +792,7 @@ impl Simulator {
         if cols != n {
             return Err(to_py(core::Error::SizeMismatch { name: "taus columns".into(), expected: n, got: cols }));
         }
+        self.require_reset("rollout")?;
         let sim = &mut self.sim;
         let res: Result<(Vec<f64>, Vec<f64>), core::Error> = py.detach(|| {
             let (mut qs, mut vs) = (Vec::with_capacity(rows * n), Vec::with_capacity(rows * n));
@@ -740,6 +870,7 @@ impl Simulator {
     /// The last step's torques by effect (dict of arrays, N·m): they sum to the applied
     /// torque plus the disturbance.
     fn breakdown<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.require_reset("breakdown")?;
         let b = self.sim.last_breakdown().clone();
         breakdown_dict(py, &b)
     }

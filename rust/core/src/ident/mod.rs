@@ -107,11 +107,16 @@ pub fn generate_data(model: &Model, traj: &FourierTrajectory, opts: &DataOptions
         }
         None => None,
     };
+    model.check_temperature("temperature", opts.temperature)?;
+    // Four (samples × dof) arrays of f64: refuse before allocating what cannot be had.
+    let samples_f = (opts.duration / opts.sample_period).round();
+    crate::error::check_allocation("duration", opts.duration, samples_f * (4 * n * 8) as f64)?;
     let dry = model.with_effects(Effects::dry());
     let mut data = Data::new(&dry);
-    let samples = (opts.duration / opts.sample_period).round() as usize;
+    let samples = samples_f as usize;
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let mut out = IdentData { dof: n, q: vec![], qd: vec![], qdd: vec![], tau: vec![] };
+    let cap = samples * n;
+    let mut out = IdentData { dof: n, q: Vec::with_capacity(cap), qd: Vec::with_capacity(cap), qdd: Vec::with_capacity(cap), tau: Vec::with_capacity(cap) };
     let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for k in 0..samples {
         traj.eval_into(k as f64 * opts.sample_period, &mut q, &mut v, &mut a);
