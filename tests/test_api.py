@@ -24,9 +24,9 @@ def test_bad_shapes_and_values_raise_typed_errors_naming_the_value(paper):
     with pytest.raises(errors.NonFiniteError, match=r"qd\[2\] is NaN") as e:
         paper.inverse_dynamics(z, bad, z)
     assert e.value.index == 2
-    with pytest.raises(errors.InvalidParameterError, match="1-D"):
-        paper.mass_matrix(np.zeros((2, 6)))
-    with pytest.raises(errors.InvalidParameterError, match="array-like"):
+    with pytest.raises(errors.InvalidParameterError, match=r"shape \(6,\) or \(N, 6\)"):
+        paper.mass_matrix(np.zeros((2, 3, 6)))
+    with pytest.raises(errors.InputTypeError, match="q: expected an array-like of real numbers"):
         paper.mass_matrix("not an array")
     with pytest.raises(errors.InvalidParameterError, match="temperature"):
         paper.inverse_dynamics(z, z, z, temperature=float("inf"))
@@ -44,7 +44,7 @@ def test_model_file_errors_name_file_field_and_value(tmp_path):
     p.write_text(good.replace("mass = 12.1", 'mass = "heavy"'))
     with pytest.raises(errors.ConfigError, match="arm.toml") as e:
         ua.ArmModel.from_file(str(p))
-    assert e.value.field == "mass" and "heavy" in e.value.value
+    assert e.value.field == "joint[1].link.mass" and "heavy" in e.value.value
     p.write_text(good.replace("armature = 4.3", "armatur = 4.3", 1))
     with pytest.raises(errors.ConfigError, match="armatur"):
         ua.ArmModel.from_file(str(p))

@@ -82,7 +82,7 @@ fn is_batch(args: &[&Bound<'_, PyAny>]) -> bool {
             return false;
         }
         if let Ok(u) = a.cast::<numpy::PyUntypedArray>() {
-            return numpy::PyUntypedArrayMethods::ndim(u) == 2;
+            return numpy::PyUntypedArrayMethods::ndim(u) >= 2;
         }
         if a.cast::<pyo3::types::PyList>().is_ok() || a.cast::<pyo3::types::PyTuple>().is_ok() {
             if let Ok(first) = a.get_item(0) {

@@ -110,7 +110,7 @@ pub fn generate_data(model: &Model, traj: &FourierTrajectory, opts: &DataOptions
     model.check_temperature("temperature", opts.temperature)?;
     // Four (samples × dof) arrays of f64: refuse before allocating what cannot be had.
     let samples_f = (opts.duration / opts.sample_period).round();
-    crate::error::check_allocation("duration", opts.duration, samples_f * (4 * n * 8) as f64)?;
+    crate::error::check_allocation("duration / sample_period (samples)", samples_f, samples_f * (4 * n * 8) as f64)?;
     let dry = model.with_effects(Effects::dry());
     let mut data = Data::new(&dry);
     let samples = samples_f as usize;
