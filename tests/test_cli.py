@@ -19,6 +19,7 @@ from underwater_arm.benchmark import loading
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_benchmark import ConstantPolicy, linear_make_env, small_suite  # noqa: E402
+from test_leaderboard import entry as lb_entry, write_board  # noqa: E402
 
 
 def run_cli(args, capsys):
@@ -31,7 +32,7 @@ def run_cli(args, capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["evaluate", "--policy", "foo"], "expected one of pid, rbf-smc, rbf-smc-model or a PATH.zip"),
+    (["evaluate", "--policy", "foo"], "expected one of pid, rbf-smc, rbf-smc-model, a PATH.onnx policy or a PATH.zip"),
     (["evaluate", "--policy", "pid", "--suite", "v9/nope"], "unknown suite 'v9/nope'"),
     (["evaluate", "--policy", "pid", "--episodes", "0"], "expected a positive integer, got 0"),
     (["evaluate", "--policy", "pid", "--episodes", "three"], "expected a positive integer, got 'three'"),
@@ -63,28 +64,21 @@ def test_console_script_is_installed():
     assert p.returncode == 0 and "evaluate" in p.stdout and "leaderboard" in p.stdout
 
 
-def _entry(name, score):
-    return {"format": "uwarm-leaderboard-entry/1", "name": name, "policy": {"kind": "classical", "spec": "pid"},
-            "results": {"v1/paper": {"score": score, "rms_error": 0.001, "max_error": 0.01, "cvar_rms_error": 0.001,
-                                     "rms_torque": 10.0, "chattering_index": [1.0] * 6, "saturation_fraction": 0.0,
-                                     "failures": 0, "episodes": 10, "complete": True, "package_version": "0.1.0"}}}
-
-
 def test_leaderboard_command_rebuilds_and_reports_a_bad_field(tmp_path, capsys):
-    (tmp_path / "entries").mkdir()
-    (tmp_path / "entries" / "a.json").write_text(json.dumps(_entry("A", 2.0)))
-    (tmp_path / "entries" / "b.json").write_text(json.dumps(_entry("B", 1.0)))
+    write_board(tmp_path, {"a.json": lb_entry("A", {"v1/paper": 2.0, "v1/current": 3.0}),
+                           "b.json": lb_entry("B", {"v1/paper": 1.0})})
     rc, out, err = run_cli(["leaderboard", "--dir", str(tmp_path)], capsys)
     assert rc == 0, err
+    assert "validated 2 entries and 3 results" in out
     md = (tmp_path / "README.md").read_text()
     assert md.index("| 1 | B |") < md.index("| 2 | A |")
     assert (tmp_path / "index.html").exists() and (tmp_path / "schema.json").exists()
-    bad = _entry("C", 1.0)
+    bad = lb_entry("C", {"v1/paper": 1.0})
     bad["results"]["v1/paper"]["failures"] = -3
-    (tmp_path / "entries" / "c.json").write_text(json.dumps(bad))
+    write_board(tmp_path, {"c.json": bad})
     rc, out, err = run_cli(["leaderboard", "--dir", str(tmp_path)], capsys)
     assert rc == 1
-    assert "entries/c.json: field 'results/v1/paper/failures'" in err
+    assert "entries/c.json: field 'results/v1/paper/failures'" in err and "1 invalid entry, nothing rebuilt" in err
 
 
 def test_leaderboard_command_without_entries_dir(tmp_path, capsys):
@@ -92,16 +86,24 @@ def test_leaderboard_command_without_entries_dir(tmp_path, capsys):
     assert rc == 1 and "entries is not a directory" in err
 
 
-def test_model_sidecar_is_required_and_checked(tmp_path, capsys):
+def test_zip_needs_trust_code_and_its_sidecar_is_checked(tmp_path, capsys):
     model = tmp_path / "agent.zip"
     model.write_bytes(b"PK\x05\x06" + b"\0" * 18)
     rc, _, err = run_cli(["evaluate", "--policy", str(model)], capsys)
-    assert rc == 2 and "no metadata sidecar" in err and "agent.json" in err
+    assert rc == 2 and "refusing to load" in err and "--trust-code" in err and "uwarm export" in err
+    assert len(err.strip().splitlines()) == 1
+    # with --trust-code, a corrupt zip is one line naming the file, and no traceback
+    rc, _, err = run_cli(["evaluate", "--policy", str(model), "--trust-code"], capsys)
+    assert rc == 2 and str(model) in err and "not a stable-baselines3 model" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     (tmp_path / "agent.json").write_text(json.dumps({"algorithm": "pickle.loads"}))
     with pytest.raises(loading.PolicySpecError, match="field 'algorithm' must be one of"):
         loading.read_sidecar(model)
     (tmp_path / "agent.json").write_text(json.dumps({"algorithm": "SAC", "residual": {"base": "pid", "bound": 5}}))
     with pytest.raises(loading.PolicySpecError, match="residual/bound"):
+        loading.read_sidecar(model)
+    (tmp_path / "agent.json").write_text('{"algorithm": "SAC", "action_repeat": NaN}')
+    with pytest.raises(loading.PolicySpecError, match="non-finite number NaN"):
         loading.read_sidecar(model)
     (tmp_path / "agent.json").write_text(json.dumps({"algorithm": "SAC", "residual": {"base": "rbf-smc-model", "bound": 0.2}}))
     assert loading.read_sidecar(model)["algorithm"] == "SAC"
@@ -110,20 +112,23 @@ def test_model_sidecar_is_required_and_checked(tmp_path, capsys):
 def test_entry_from_a_result_is_valid_and_merges_suites(tmp_path):
     res_dir, board = tmp_path / "results", tmp_path / "leaderboard"
     (board / "entries").mkdir(parents=True)
-    r1 = bm.run_suite(ConstantPolicy(np.full(6, 0.1)), small_suite(3, 30), out=res_dir, name="Const",
+    base = small_suite(3, 30)
+    s1, s2 = (bm.Suite("v9", n, base.description, base.env_id, base.episodes, base.meta) for n in ("one", "two"))
+    r1 = bm.run_suite(ConstantPolicy(np.full(6, 0.1)), s1, out=res_dir, name="Const",
                       progress=False, make_env=linear_make_env(30))
     info = {"spec": "pid", "kind": "classical"}
     path = cli._add_to_leaderboard(r1, info, board)
     e = json.loads(path.read_text())
     assert LB.validate_entry(e) == []
-    assert e["results"]["v1/paper"]["score"] == r1["score"]
-    assert (board / e["results"]["v1/paper"]["plot"]).is_file()
-    assert (board / e["results"]["v1/paper"]["result_file"]).is_file()
+    assert e["results"]["v9/one"]["score"] == r1["score"] and e["policy"]["format"] == "builtin"
+    assert (board / e["results"]["v9/one"]["plot"]).is_file()
+    assert (board / e["results"]["v9/one"]["result_file"]).is_file()
     # a second suite result merges into the same entry
-    r2 = dict(r1, suite=dict(r1["suite"], key="v1/current", name="current"))
+    r2 = bm.run_suite(ConstantPolicy(np.full(6, 0.1)), s2, out=res_dir, name="Const",
+                      progress=False, make_env=linear_make_env(30))
     cli._add_to_leaderboard(r2, info, board)
     e = json.loads(path.read_text())
-    assert sorted(e["results"]) == ["v1/current", "v1/paper"]
+    assert sorted(e["results"]) == ["v9/one", "v9/two"]
     out = LB.build(board)
     assert "Const" in out["readme"].read_text()
 
@@ -231,7 +236,9 @@ def test_train_save_writes_a_small_model_and_sidecar_that_uwarm_loads(tmp_path):
     assert meta["training_budget"]["env_steps"] == 120 and meta["training_budget"]["wall_time_s"] == 1.5
     assert meta["training_budget"]["machine"]["cpu_count"] >= 1 and meta["training_budget"]["seeds"] == [3]
     assert meta["model_bytes"] == zpath.stat().st_size
-    pol, info = loading.load_policy(str(zpath))
+    with pytest.raises(loading.PolicySpecError, match="refusing to load"):
+        loading.load_policy(str(zpath))
+    pol, info = loading.load_policy(str(zpath), trust_code=True)
     assert info["algorithm"] == "SAC" and info["kind"] == "rl" and info["training_budget"]["env_steps"] == 120
     obs, _ = env.reset(seed=0)
     a1, _ = pol.predict(obs, deterministic=True)
@@ -253,9 +260,10 @@ def test_train_main_end_to_end_on_a_stand_in_env(tmp_path, capsys):
     meta = json.loads((tmp_path / "m" / "ppo_pendulum.json").read_text())
     assert meta["algorithm"] == "PPO" and meta["training_budget"]["env_steps"] == 128
     assert meta["residual"] is None and meta["train"]["seed"] == 5
-    info = loading.describe_policy(str(tmp_path / "m" / "ppo_pendulum.zip"))
+    info = loading.describe_policy(str(tmp_path / "m" / "ppo_pendulum.zip"), trust_code=True)
     assert info == {"spec": str(tmp_path / "m" / "ppo_pendulum.zip"), "label": "PPO stand-in", "kind": "rl",
-                    "algorithm": "PPO", "training_budget": meta["training_budget"]}
+                    "format": "sb3-zip", "algorithm": "PPO", "action_repeat": 1, "control_rate_hz": 1000.0,
+                    "training_budget": meta["training_budget"]}
     # a reserved seed or an unregistered env id is refused with exit code 2
     assert T.main(["--config", str(cfg), "--seed", "900000001", "--out", str(tmp_path / "m2")]) == 2
     assert "evaluation range" in capsys.readouterr().err
@@ -272,7 +280,7 @@ def test_describe_residual_model(tmp_path):
                                                    "residual": {"base": "rbf-smc-model", "bound": 0.1},
                                                    "training_budget": {"env_steps": 10, "wall_time_s": 1.0,
                                                                        "machine": {"platform": "x", "cpu_count": 2}}}))
-    info = loading.describe_policy(str(z))
+    info = loading.describe_policy(str(z), trust_code=True)
     assert info["kind"] == "residual-rl" and info["residual"]["bound"] == 0.1 and info["label"] == "Residual SAC on P3"
 
 
@@ -330,10 +338,11 @@ def test_evaluate_an_sb3_model_into_a_leaderboard_entry_with_its_budget(tmp_path
     board = tmp_path / "lb"
     (board / "entries").mkdir(parents=True)
     rc, out, err = run_cli(["evaluate", "--policy", str(zpath), "--episodes", "2", "--out", str(tmp_path / "res"),
-                            "--entry", "--leaderboard", str(board), "--quiet"], capsys)
+                            "--entry", "--leaderboard", str(board), "--quiet", "--trust-code"], capsys)
     assert rc == 0, err
+    assert "PARTIAL: 2 of 10 episodes (complete: false)" in out
     (name, entry), = LB.load_entries(board)
-    assert entry["policy"] == {"kind": "rl", "spec": str(zpath), "algorithm": "TD3"}
+    assert entry["policy"] == {"kind": "rl", "spec": str(zpath), "algorithm": "TD3", "format": "sb3-zip"}
     assert entry["training_budget"]["env_steps"] == 40
     assert entry["results"]["v1/paper"]["episodes"] == 2 and entry["results"]["v1/paper"]["complete"] is False
     page = LB.build(board)["html"].read_text()

@@ -14,24 +14,49 @@ from pathlib import Path
 import pytest
 
 from underwater_arm.benchmark import leaderboard as LB
+from underwater_arm.benchmark.results import safe_name
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def result_block(score, complete=True, plot=None):
-    r = {"score": score, "rms_error": score / 1000, "max_error": 3 * score / 1000, "cvar_rms_error": score / 1000,
-         "rms_error_per_joint": [score / 1000] * 6, "max_error_per_joint": [score / 500] * 6,
-         "rms_torque": 50.0, "chattering_index": [1.0] * 6, "chattering_index_normalized": 0.01,
-         "saturation_fraction": 0.0, "failures": 0, "episodes": 10, "complete": complete,
-         "package_version": "0.1.0", "git_commit": None}
-    if plot:
-        r["plot"] = plot
+_RESULT_DOCS: dict[str, dict] = {}      # result_file → result document, written by write_board
+
+
+def records(key: str, score: float, k: int | None = None) -> list[dict]:
+    """Per-episode records on the suite's own episodes whose primary score is ``score``: every
+    episode has RMS error score/1000 rad (so the CVaR is that too)."""
+    from underwater_arm.benchmark.suites import load_suite
+
+    eps = load_suite(key).episodes
+    eps = eps[:k] if k else eps
+    x = score / 1000
+    return [{"id": e.id, "seed": e.seed, "steps": 10000, "terminated": False, "truncated": True,
+             "rms_error": x, "rms_error_per_joint": [x] * 6, "max_error": 3 * x, "max_error_per_joint": [3 * x] * 6,
+             "rms_torque": 50.0, "rms_torque_per_joint": [50.0] * 6, "chattering_index": [1.0] * 6,
+             "chattering_index_normalized": 0.01, "saturation_fraction": 0.0,
+             "saturation_fraction_per_joint": [0.0] * 6} for e in eps]
+
+
+def result_doc(name: str, key: str, score: float, k: int | None = None) -> dict:
+    from underwater_arm.benchmark.runner import build_result
+    from underwater_arm.benchmark.suites import load_suite
+
+    full = load_suite(key)
+    return build_result(name, full.select(k), records(key, score, k), full_suite_size=len(full.episodes),
+                        wall_time=1.0)
+
+
+def result_block(score, complete=True, plot=None, name="x", key="v1/paper"):
+    res = result_doc(name, key, score, None if complete else 3)
+    rf = "results/" + safe_name(f"{name}_{key}") + ".json"
+    _RESULT_DOCS[rf] = res
+    r = LB.merge_result({"results": {}}, res, plot=plot, result_file=rf)["results"][key]
     return r
 
 
 def entry(name, scores: dict, kind="classical", budget=None):
     e = {"format": "uwarm-leaderboard-entry/1", "name": name, "policy": {"kind": kind, "spec": name.lower()},
-         "results": {k: result_block(v) for k, v in scores.items()}}
+         "results": {k: result_block(v, name=name, key=k) for k, v in scores.items()}}
     if budget:
         e["training_budget"] = budget
     return e
@@ -42,8 +67,13 @@ BUDGET = {"env_steps": 200_000, "wall_time_s": 1800.0, "machine": {"platform": "
 
 def write_board(root: Path, entries: dict[str, dict]):
     (root / "entries").mkdir(parents=True, exist_ok=True)
+    (root / "results").mkdir(parents=True, exist_ok=True)
     for fname, e in entries.items():
         (root / "entries" / fname).write_text(json.dumps(e))
+        for r in e.get("results", {}).values() if isinstance(e.get("results"), dict) else []:
+            rf = r.get("result_file") if isinstance(r, dict) else None
+            if rf in _RESULT_DOCS and not (root / rf).exists():
+                (root / rf).write_text(json.dumps(_RESULT_DOCS[rf]))
 
 
 def test_valid_entry_passes():
@@ -107,8 +137,8 @@ def test_builder_tables_sorted_by_score_per_suite(tmp_path):
 
 
 def test_partial_results_rank_after_complete_ones(tmp_path):
-    part = entry("Quick", {"v1/paper": 0.1})
-    part["results"]["v1/paper"]["complete"] = False
+    part = entry("Quick", {})
+    part["results"]["v1/paper"] = result_block(0.1, complete=False, name="Quick")
     write_board(tmp_path, {"q.json": part, "p.json": entry("Full", {"v1/paper": 5.0})})
     rows = LB.tables(LB.load_entries(tmp_path))["v1/paper"]
     assert [r["name"] for r in rows] == ["Full", "Quick"]

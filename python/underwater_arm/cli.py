@@ -1,7 +1,9 @@
 """``uwarm``: the command line of the benchmark (docs/benchmark.md, docs/leaderboard.md).
 
-    uwarm evaluate --policy pid|rbf-smc|rbf-smc-model|PATH.zip --suite v1/paper [--out DIR] [--episodes K]
-                   [--name NAME] [--no-batch] [--no-plots] [--entry] [--leaderboard DIR] [--ray [ADDRESS]]
+    uwarm evaluate --policy pid|rbf-smc|rbf-smc-model|PATH.onnx|PATH.zip --suite v1/paper [--out DIR]
+                   [--episodes K] [--name NAME] [--no-batch] [--no-plots] [--entry] [--leaderboard DIR]
+                   [--ray [ADDRESS]] [--trust-code]
+    uwarm export --policy PATH.zip --out PATH.onnx [--vecnormalize PATH] [--action-repeat K] [--trust-code]
     uwarm benchmark [--out DIR] [--episodes K]      # P1–P3 on v1/paper, the README's main job
     uwarm leaderboard [--dir leaderboard]           # validate entries, rebuild README.md and index.html
     uwarm suites                                    # list the frozen suites
@@ -11,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -40,21 +41,51 @@ def _policy_arg(text: str) -> str:
     if text in BUILTIN:
         return text
     p = Path(text)
-    if p.suffix != ".zip":
+    if p.suffix not in (".zip", ".onnx"):
         raise argparse.ArgumentTypeError(
-            f"expected one of {', '.join(BUILTIN)} or a PATH.zip of a stable-baselines3 model, got {text!r}")
+            f"expected one of {', '.join(BUILTIN)}, a PATH.onnx policy or a PATH.zip of a stable-baselines3 model, "
+            f"got {text!r}")
     if not p.is_file():
         raise argparse.ArgumentTypeError(f"no such model file: {text}")
     return text
+
+
+def _zip_arg(text: str) -> str:
+    p = Path(text)
+    if p.suffix != ".zip":
+        raise argparse.ArgumentTypeError(f"expected a PATH.zip of a stable-baselines3 model, got {text!r}")
+    if not p.is_file():
+        raise argparse.ArgumentTypeError(f"no such model file: {text}")
+    return text
+
+
+def _repeat_arg(text: str) -> int:
+    from .benchmark.action_repeat import MAX_ACTION_REPEAT
+
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in [1, {MAX_ACTION_REPEAT}], got {text!r}") from None
+    if not 1 <= k <= MAX_ACTION_REPEAT:
+        raise argparse.ArgumentTypeError(f"expected an integer in [1, {MAX_ACTION_REPEAT}], got {k}")
+    return k
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="uwarm", description="underwater-arm benchmark: scored runs and the leaderboard.")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    ev = sub.add_parser("evaluate", help="score one policy on one suite and write a result JSON and plot")
+    ev = sub.add_parser(
+        "evaluate", help="score one policy on one suite and write a result JSON and plot",
+        description="Score policies on frozen suites (docs/benchmark.md). A policy is a built-in reference "
+                    "controller, a PATH.onnx graph with its PATH.onnx.json sidecar (the leaderboard's submission "
+                    "format: run as data, no submitted code executes), or, with --trust-code only, a "
+                    "stable-baselines3 PATH.zip (loading one unpickles Python objects and can run arbitrary code).")
     ev.add_argument("--policy", required=True, type=_policy_arg, action="append",
-                    help="pid, rbf-smc, rbf-smc-model, or PATH.zip (SB3 model with a PATH.json sidecar); repeatable")
+                    help="pid, rbf-smc, rbf-smc-model, PATH.onnx (with PATH.onnx.json), or PATH.zip (SB3, needs "
+                         "--trust-code; optional training sidecar PATH.json); repeatable")
+    ev.add_argument("--trust-code", action="store_true",
+                    help="allow loading SB3 .zip files, which can run arbitrary code: only for files you trust")
     ev.add_argument("--suite", type=_suite_arg, action="append",
                     help="a frozen suite, e.g. v1/paper (default); repeatable")
     ev.add_argument("--out", type=Path, default=Path("results"), help="directory of the result files (default: results)")
@@ -69,56 +100,143 @@ def build_parser() -> argparse.ArgumentParser:
                     help="run on Ray: a local instance, or the cluster at ADDRESS (e.g. auto)")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    bm = sub.add_parser("benchmark", help="scored run of P1, P2, P3 on the paper suite, with plots")
+    ex = sub.add_parser(
+        "export", help="convert a stable-baselines3 model (.zip) to an ONNX policy + sidecar for scoring",
+        description="Write PATH.onnx (observation → SB3's deterministic action) and PATH.onnx.json (the sidecar: "
+                    "format, observation normalisation, action_repeat, training budget, residual base) from an "
+                    "SB3 PPO/SAC/TD3 model. By default only the weights are read (torch weights_only, the "
+                    "metadata as JSON): nothing from the file runs. --trust-code uses SB3's own loader, for "
+                    "custom policies. The training sidecar PATH.json beside the .zip, when present, supplies "
+                    "the algorithm, name, residual, budget, action_repeat and normalisation.")
+    ex.add_argument("--policy", required=True, type=_zip_arg, help="the SB3 model PATH.zip")
+    ex.add_argument("--out", required=True, type=Path, help="the ONNX file to write (its sidecar is OUT.json)")
+    ex.add_argument("--vecnormalize", type=Path,
+                    help="a VecNormalize.save() file whose observation statistics go into the sidecar "
+                         "(a pickle: needs --trust-code)")
+    ex.add_argument("--action-repeat", type=_repeat_arg,
+                    help="env steps per agent action (default: the training sidecar's, else 1)")
+    ex.add_argument("--name", help="name in the sidecar (default: the training sidecar's, else the file stem)")
+    ex.add_argument("--trust-code", action="store_true",
+                    help="load with SB3's own loader (unpickles the file: only for files you trust)")
+
+    bm = sub.add_parser(
+        "benchmark", help="scored run of P1, P2, P3 on the paper suite, with plots",
+        description="The README's main job: score the three reference controllers P1 (double-loop PID), P2 "
+                    "(RBF adaptive sliding mode) and P3 (RBF-SMC with the identified model) on a frozen suite "
+                    "(default v1/paper), write a result JSON and a tracking-error plot per policy and a summary "
+                    "table summary.md into --out, and print the ranking. With --episodes K < the suite's size the "
+                    "run is partial and says so (complete: false).")
     bm.add_argument("--out", type=Path, default=Path("results/benchmark"), help="directory (default: results/benchmark)")
     bm.add_argument("--episodes", type=_episodes_arg, help="only the first K episodes of v1/paper")
     bm.add_argument("--suite", type=_suite_arg, default="v1/paper", help="suite (default: v1/paper)")
     bm.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    lb = sub.add_parser("leaderboard", help="validate leaderboard entries and rebuild leaderboard/README.md and index.html")
+    lb = sub.add_parser(
+        "leaderboard", help="validate leaderboard entries and rebuild leaderboard/README.md and index.html",
+        description="Validate every leaderboard/entries/*.json against the schema, recompute each result's score "
+                    "from the per-episode records of its result file, and rebuild leaderboard/README.md, "
+                    "index.html and the README table. Exits 1, writing nothing, if any entry is invalid.")
     lb.add_argument("--dir", type=Path, default=Path("leaderboard"), help="leaderboard directory (default: leaderboard)")
 
     sub.add_parser("suites", help="list the frozen evaluation suites")
     return ap
 
 
+def _partial_note(res: dict) -> str:
+    s = res["suite"]
+    if s.get("complete", True):
+        return ""
+    return f"   PARTIAL: {s['episodes_run']} of {s['episodes_in_suite']} episodes (complete: false)"
+
+
 def _summary_line(res: dict) -> str:
     a = res["aggregate"]
     return (f"{res['policy']['name']:<34} {res['suite']['key']:<14} score {res['score']:9.4f} mrad   "
             f"RMS {a['mean_rms_error']:.3e} rad   max {a['worst_max_error']:.3e} rad   "
-            f"failures {a['failures']}/{a['episodes']}   {res['run']['wall_time_s']:.1f} s")
+            f"failures {a['failures']}/{a['episodes']}   {res['run']['wall_time_s']:.1f} s" + _partial_note(res))
 
 
 def _add_to_leaderboard(res: dict, info: dict, board: Path) -> Path:
+    """Copy the result's JSON and plot into ``board`` and merge the result into its entry, all
+    under the leaderboard's lock and with atomic writes, so concurrent runs lose nothing."""
     from .benchmark import leaderboard as LB
-    from .benchmark.results import atomic_write_json, safe_name
+    from .benchmark.results import atomic_write_bytes, atomic_write_json, clean_orphan_temps, directory_lock, safe_name
 
     stem = safe_name(res["policy"]["name"])
     entry_path = board / "entries" / f"{stem}.json"
-    plot = None
-    if res.get("plots") and res.get("result_file"):
-        src = Path(res["result_file"]).parent / res["plots"][0]
-        plot = f"plots/{src.name}"
-        (board / "plots").mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(src, board / plot)
-    result_file = None
-    if res.get("result_file"):
-        result_file = f"results/{Path(res['result_file']).name}"
-        (board / "results").mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(res["result_file"], board / result_file)
-    if entry_path.exists():
-        entry = LB.check_entry(json.loads(entry_path.read_text("utf-8")), str(entry_path))
-        entry = LB.merge_result(entry, res, plot=plot, result_file=result_file)
-    else:
-        extra = {}
-        if info.get("training_budget"):
-            extra["training_budget"] = info["training_budget"]
-        entry = LB.entry_from_result(res, name=res["policy"]["name"], kind=info.get("kind", "other"),
-                                     spec=info["spec"], plot=plot, result_file=result_file, extra=extra)
+    with directory_lock(board):
+        for d in (board / "entries", board / "results", board / "plots"):
+            clean_orphan_temps(d)
+        plot = None
+        if res.get("plots") and res.get("result_file"):
+            src = Path(res["result_file"]).parent / res["plots"][0]
+            plot = f"plots/{src.name}"
+            atomic_write_bytes(board / plot, src.read_bytes())
+        result_file = None
+        if res.get("result_file"):
+            result_file = f"results/{Path(res['result_file']).name}"
+            atomic_write_bytes(board / result_file, Path(res["result_file"]).read_bytes())
+        policy_fields = {"spec": info["spec"]}
+        if info.get("format"):
+            policy_fields["format"] = info["format"]
+        elif info.get("kind") == "classical":
+            policy_fields["format"] = "builtin"
+        if info.get("action_repeat", 1) != 1:
+            policy_fields["action_repeat"] = int(info["action_repeat"])
         if info.get("algorithm"):
-            entry["policy"]["algorithm"] = info["algorithm"]
-    LB.check_entry(entry, str(entry_path))
-    return atomic_write_json(entry_path, entry)
+            policy_fields["algorithm"] = info["algorithm"]
+        if info.get("residual"):
+            policy_fields["residual"] = info["residual"]
+        if entry_path.exists():
+            try:
+                old = LB.read_json_file(entry_path)
+            except ValueError as exc:
+                raise LB.EntryError([(str(entry_path), "(file)", str(exc))]) from None
+            entry = LB.check_entry(old, str(entry_path))
+            entry = LB.merge_result(entry, res, plot=plot, result_file=result_file)
+            entry["policy"] = dict(entry["policy"], **policy_fields)
+            if "action_repeat" not in policy_fields:
+                entry["policy"].pop("action_repeat", None)
+        else:
+            extra = {}
+            if info.get("training_budget"):
+                extra["training_budget"] = info["training_budget"]
+            entry = LB.entry_from_result(res, name=res["policy"]["name"], kind=info.get("kind", "other"),
+                                         spec=info["spec"], plot=plot, result_file=result_file, extra=extra)
+            entry["policy"].update(policy_fields)
+        LB.check_entry(entry, str(entry_path))
+        return atomic_write_json(entry_path, entry)
+
+
+def _check_entry_name(name: str) -> None:
+    from .benchmark import leaderboard as LB
+
+    try:
+        LB.check_name(name)
+    except LB.EntryError as exc:
+        raise ValueError(f"--entry: {exc.errors[0][2]}") from None
+
+
+def cmd_export(args, parser) -> int:
+    from .benchmark.builtin import PolicySpecError
+    from .benchmark.export import export_sb3
+
+    try:
+        onnx_file, side = export_sb3(args.policy, args.out, trust_code=args.trust_code, vecnormalize=args.vecnormalize,
+                                     action_repeat=args.action_repeat, name=args.name)
+    except (PolicySpecError, ValueError) as exc:
+        print(f"uwarm export: error: {exc}", file=sys.stderr)
+        return 2
+    meta = json.loads(side.read_text("utf-8"))
+    print(f"wrote {onnx_file} ({onnx_file.stat().st_size} bytes, {meta['algorithm']}, read "
+          f"{meta['source']['loaded']}) and its sidecar {side}")
+    print(f"  action_repeat {meta['action_repeat']}, observation normalisation "
+          f"{'yes' if meta['observation_normalization'] else 'none'}, residual {meta['residual'] or 'none'}")
+    if meta["training_budget"] is None:
+        print(f"  warning: no training budget (no training sidecar {Path(args.policy).with_suffix('.json')}); "
+              f"fill in 'training_budget' in {side} before scoring", file=sys.stderr)
+    print(f"score it with: uwarm evaluate --policy {onnx_file}")
+    return 0
 
 
 def cmd_evaluate(args, parser) -> int:
@@ -128,29 +246,40 @@ def cmd_evaluate(args, parser) -> int:
     suites = args.suite or ["v1/paper"]
     if args.name and len(args.policy) > 1:
         parser.error("--name names one result: give it with a single --policy")
+    from .benchmark.results import clean_orphan_temps
+
+    clean_orphan_temps(args.out)
     results = []
     if args.ray:
         from .benchmark.distributed import run_many
         from .benchmark.loading import describe_policy
 
         try:
-            described = [describe_policy(p) for p in args.policy]
-        except PolicySpecError as exc:
+            described = [describe_policy(p, trust_code=args.trust_code) for p in args.policy]
+            names = [args.name or d["label"] for d in described]
+            if args.entry:
+                for n in names:
+                    _check_entry_name(n)
+        except (PolicySpecError, ValueError) as exc:
             print(f"uwarm evaluate: error: {exc}", file=sys.stderr)
             return 2
-        names = [args.name or d["label"] for d in described]
         results = run_many(args.policy, suites, address=None if args.ray == "local" else args.ray,
                            episodes=args.episodes, batched=False if args.no_batch else None, out=args.out,
-                           names=names, plots=not args.no_plots, progress=not args.quiet, policy_infos=described)
+                           names=names, plots=not args.no_plots, progress=not args.quiet, policy_infos=described,
+                           trust_code=args.trust_code)
         infos = [d for d in described for _ in suites]
     else:
         infos = []
         for spec in args.policy:
             try:
-                pol, info = load_policy(spec)
-            except PolicySpecError as exc:
+                pol, info = load_policy(spec, trust_code=args.trust_code)
+                if args.entry:
+                    _check_entry_name(args.name or info["label"])
+            except (PolicySpecError, ValueError) as exc:
                 print(f"uwarm evaluate: error: {exc}", file=sys.stderr)
                 return 2
+            if info.get("assumed"):
+                print(f"  {spec}: no sidecar; assumed {json.dumps(info['assumed'])} (recorded in the result)")
             for key in suites:
                 res = run_suite(pol, key, episodes=args.episodes, out=args.out, name=args.name or info["label"],
                                 batched=False if args.no_batch else None, progress=not args.quiet,
@@ -162,7 +291,11 @@ def cmd_evaluate(args, parser) -> int:
         print(f"  result: {res.get('result_file')}" + (f"   plot: {Path(res['result_file']).parent / res['plots'][0]}"
                                                        if res.get("plots") else ""))
         if args.entry:
-            print(f"  leaderboard entry: {_add_to_leaderboard(res, info, args.leaderboard)}")
+            try:
+                print(f"  leaderboard entry: {_add_to_leaderboard(res, info, args.leaderboard)}")
+            except ValueError as exc:
+                print(f"uwarm evaluate: error: {exc}", file=sys.stderr)
+                return 1
     if args.entry:
         print("rebuild the leaderboard with: uwarm leaderboard")
     return 0
@@ -184,14 +317,21 @@ def cmd_benchmark(args, parser) -> int:
                         progress=not args.quiet, policy_info=info)
         results.append(res)
     print()
-    print("Scored benchmark (lower score is better; score = 1000 · CVaR_0.2 of per-episode RMS error, mrad):")
+    partial = not results[0]["suite"]["complete"]
+    print("Scored benchmark (lower score is better; score = 1000 · CVaR_0.2 of per-episode RMS error, mrad)"
+          + (f" -- PARTIAL run: {results[0]['suite']['episodes_run']} of {results[0]['suite']['episodes_in_suite']} "
+             "episodes, not comparable with full-suite scores:" if partial else ":"))
     for res in sorted(results, key=lambda r: r["score"]):
         print("  " + _summary_line(res))
     from .benchmark.results import atomic_write_text
 
     ranked = sorted(results, key=lambda r: r["score"])
     md = [f"# Scored benchmark on {args.suite}", "",
-          "Score = 1000 · CVaR_0.2 of the per-episode RMS tracking error (mrad), lower is better (docs/benchmark.md).", "",
+          "Score = 1000 · CVaR_0.2 of the per-episode RMS tracking error (mrad), lower is better (docs/benchmark.md).", ""]
+    if partial:
+        md += [f"**Partial run**: {results[0]['suite']['episodes_run']} of {results[0]['suite']['episodes_in_suite']} "
+               "episodes (`complete: false` in the result files); not comparable with full-suite scores.", ""]
+    md += [
           "| policy | score (mrad) | mean RMS error (rad) | worst max error (rad) | failures | plot |", "|---|---|---|---|---|---|"]
     for r in ranked:
         a = r["aggregate"]
@@ -215,13 +355,18 @@ def cmd_leaderboard(args, parser) -> int:
     try:
         out = LB.build(args.dir)
     except LB.EntryError as exc:
-        print(f"uwarm leaderboard: {exc}", file=sys.stderr)
+        n = len({f for f, _, _ in exc.errors})
+        print(f"uwarm leaderboard: {n} invalid entr{'y' if n == 1 else 'ies'}, nothing rebuilt: {exc}", file=sys.stderr)
         return 1
     except (OSError, ValueError) as exc:
         print(f"uwarm leaderboard: {exc}", file=sys.stderr)
         return 1
+    for p in out.cleaned:
+        print(f"removed orphaned temporary file {p}")
+    print(f"validated {out.entries} entr{'y' if out.entries == 1 else 'ies'} and {out.results} "
+          f"result{'' if out.results == 1 else 's'} (scores recomputed from their episode records); rebuilt:")
     for k, p in out.items():
-        print(f"{k}: {p}")
+        print(f"  {k}: {p}")
     return 0
 
 
@@ -237,7 +382,7 @@ def cmd_suites(args, parser) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    return {"evaluate": cmd_evaluate, "benchmark": cmd_benchmark, "leaderboard": cmd_leaderboard,
+    return {"evaluate": cmd_evaluate, "export": cmd_export, "benchmark": cmd_benchmark, "leaderboard": cmd_leaderboard,
             "suites": cmd_suites}[args.command](args, parser)
 
 

@@ -4,7 +4,7 @@
 splitting each suite into chunks of ``episodes_per_task`` episodes, one Ray task per chunk.
 Without ``address`` it starts (or reuses) a local Ray instance (``ray.init()``); with an address
 (``"auto"``, ``"ray://head:10001"``) it joins that cluster. Each task builds its policy from the
-spec inside the worker (built-in name or PATH.zip, see :mod:`.loading`) or receives a policy
+spec inside the worker (built-in name, PATH.onnx, or PATH.zip with ``trust_code``, see :mod:`.loading`) or receives a policy
 object by value, and runs :func:`.runner.run_episodes` on its chunk; the driver puts the
 episodes back in suite order and aggregates them with the same code as a local run, so the
 result equals ``run_suite``'s except for the provenance block ``run``.
@@ -21,10 +21,10 @@ from .runner import build_result, run_episodes, write_result
 from .suites import load_suite
 
 
-def _task(policy, suite_key, episode_ids, batched, make_env):
+def _task(policy, suite_key, episode_ids, batched, make_env, trust_code=False):
     from .loading import load_policy
 
-    pol = load_policy(policy)[0] if isinstance(policy, str) else policy
+    pol = load_policy(policy, trust_code=trust_code)[0] if isinstance(policy, str) else policy
     suite = load_suite(suite_key).select(list(episode_ids))
     records, traces, used = run_episodes(pol, suite, batched=batched, progress=False, make_env=make_env)
     return records, traces, used
@@ -34,7 +34,7 @@ def run_many(policies: Sequence, suites: Sequence[str], *, address: str | None =
              episodes: int | None = None, episodes_per_task: int | None = None, batched: bool | None = None,
              out: "str | Path | None" = None, names: Sequence[str] | None = None, plots: bool = True,
              make_env: Callable | None = None, progress: bool = True, num_cpus: int | None = None,
-             policy_infos: Sequence[dict] | None = None) -> list[dict]:
+             policy_infos: Sequence[dict] | None = None, trust_code: bool = False) -> list[dict]:
     """Results (one per policy × suite, policies outer) of every combination, computed on Ray.
 
     ``policies``: specs (``"pid"``, ``"rbf-smc"``, ``"rbf-smc-model"``, ``"PATH.zip"``) or policy
@@ -42,6 +42,7 @@ def run_many(policies: Sequence, suites: Sequence[str], *, address: str | None =
     ``episodes_per_task``: chunk size (default: the whole suite in one task, which keeps the
     batched env). ``names``: the result names (default: the spec, or the object's ``name``).
     ``policy_infos``: the ``policy`` blocks of the results (default ``{"spec": spec}``).
+    ``trust_code``: let the workers load SB3 ``.zip`` specs (which can run code from the file).
     """
     import ray
 
@@ -64,7 +65,7 @@ def run_many(policies: Sequence, suites: Sequence[str], *, address: str | None =
             ids = [e.id for e in sel.episodes]
             k = episodes_per_task or len(ids)
             chunks = [ids[i:i + k] for i in range(0, len(ids), k)]
-            refs = [remote.remote(pol_ref, key, c, batched, make_env) for c in chunks]
+            refs = [remote.remote(pol_ref, key, c, batched, make_env, trust_code) for c in chunks]
             jobs.append((pi, key, sel, len(full.episodes), refs))
     started = _results.utc_now()
     t0 = time.perf_counter()

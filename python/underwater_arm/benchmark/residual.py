@@ -86,12 +86,14 @@ class ResidualPolicy:
         return bool(getattr(self.base, "supports_batch", True)) and bool(getattr(self.model, "supports_batch", True))
 
     def reset(self):
-        if hasattr(self.base, "reset"):
-            self.base.reset()
+        for part in (self.base, self.model):
+            r = getattr(part, "reset", None)
+            if callable(r):
+                r()
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         a_base, _ = self.base.predict(obs, state=None, episode_start=episode_start, deterministic=True)
-        r, _ = self.model.predict(obs, deterministic=True)
+        r, _ = self.model.predict(obs, episode_start=episode_start, deterministic=True)
         return combine(a_base, r, self.bound), state
 
 
@@ -99,7 +101,7 @@ def make_residual_env(base: str = "rbf-smc-model", bound: float = DEFAULT_BOUND,
                       **env_kwargs):
     """Entry point of ``UnderwaterArmResidual-v0``: ``env_id`` made with ``env_kwargs`` and wrapped
     by :class:`ResidualActionWrapper` around the named built-in base policy."""
-    from .loading import load_builtin_policy
+    from .builtin import load_builtin_policy
 
     import underwater_arm  # noqa: F401  (registers the environments)
 

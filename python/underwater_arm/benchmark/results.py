@@ -7,6 +7,7 @@ import datetime as _dt
 import json
 import os
 import platform
+import re
 import subprocess
 import tempfile
 from pathlib import Path
@@ -17,13 +18,29 @@ import numpy as np
 RESULT_FORMAT = "uwarm-result/1"
 
 
+def _fsync_dir(path: Path) -> None:
+    """fsync a directory so that a rename in it survives a power cut (no-op where unsupported)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 def atomic_write_bytes(path: "str | os.PathLike", data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same directory and
-    ``os.replace``: readers see the old file or the new one, never a partial one, and a failed
-    write leaves an existing file intact."""
+    """Write ``data`` to ``path`` through a temporary file in the same directory, fsync it,
+    ``os.replace`` it over ``path`` and fsync the directory: readers see the old file or the new
+    one, never a partial one, and a failed write leaves an existing file intact. The temporary
+    file is ``.<name>.<pid>.<random>.tmp``; one left by a killed process is removed by
+    :func:`clean_orphan_temps` and ignored by every reader (it does not end in .json/.png)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
@@ -37,7 +54,68 @@ def atomic_write_bytes(path: "str | os.PathLike", data: bytes) -> Path:
         except FileNotFoundError:
             pass
         raise
+    _fsync_dir(path.parent)
     return path
+
+
+_TMP_RE = re.compile(r"^\..+\.(\d+)\.[A-Za-z0-9_]+\.tmp$")
+_LEGACY_TMP_RE = re.compile(r"^\..+\.[A-Za-z0-9_]+\.tmp$")
+#: Age (s) after which a temporary file without a writer pid in its name counts as orphaned.
+LEGACY_TMP_AGE_S = 3600.0
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def clean_orphan_temps(directory: "str | os.PathLike") -> list[Path]:
+    """Remove the temporary files of :func:`atomic_write_bytes` in ``directory`` whose writer
+    process is gone (killed mid-write); a live writer's file is left alone. Returns the removed
+    paths."""
+    import time
+
+    d = Path(directory)
+    removed = []
+    if not d.is_dir():
+        return removed
+    now = time.time()
+    for p in d.iterdir():
+        if not (p.name.startswith(".") and p.name.endswith(".tmp")) or not p.is_file():
+            continue
+        m = _TMP_RE.match(p.name)
+        if m:
+            orphan = not _pid_alive(int(m.group(1)))
+        else:
+            try:
+                orphan = bool(_LEGACY_TMP_RE.match(p.name)) and now - p.stat().st_mtime > LEGACY_TMP_AGE_S
+            except OSError:
+                orphan = False
+        if orphan:
+            try:
+                p.unlink()
+                removed.append(p)
+            except FileNotFoundError:
+                pass
+    return removed
+
+
+def directory_lock(directory: "str | os.PathLike", timeout: float = 600.0):
+    """An exclusive inter-process lock on ``directory`` (``filelock`` on ``<directory>/.uwarm.lock``):
+    writers of the same leaderboard hold it while they read, merge and rewrite an entry, so
+    concurrent ``uwarm evaluate --entry`` runs never lose each other's results."""
+    from filelock import FileLock
+
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    return FileLock(str(d / ".uwarm.lock"), timeout=timeout)
 
 
 def atomic_write_text(path, text: str) -> Path:
