@@ -184,6 +184,7 @@ class TableReader(HTMLParser):
     def __init__(self):
         super().__init__()
         self.tables, self.imgs, self._cell, self._row = [], [], None, None
+        self.links, self.h2 = [], []
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -195,6 +196,10 @@ class TableReader(HTMLParser):
             self._cell = ""
         elif tag == "img":
             self.imgs.append(a.get("src"))
+        elif tag == "a":
+            self.links.append(a.get("href"))
+        elif tag == "h2":
+            self.h2.append(a.get("id"))
 
     def handle_data(self, data):
         if self._cell is not None:
@@ -225,9 +230,19 @@ def test_html_page_renders_sorted_tables_and_plots_in_headless_chromium(tmp_path
     _png(tmp_path / "plots" / "p1.png")
     p1 = entry("P1 PID", {"v1/paper": 9.0})
     p1["results"]["v1/paper"]["plot"] = "plots/p1.png"
-    write_board(tmp_path, {"p1.json": p1, "p3.json": entry("P3", {"v1/paper": 0.3, "v1/randomized": 0.8}),
-                           "p2.json": entry("P2", {"v1/paper": 1.1})})
-    page = LB.build(tmp_path)["html"]
+    sac = entry("SAC", {"v1/paper": 1.1}, kind="rl", budget=BUDGET)
+    sac["policy"]["action_repeat"] = 10
+    sac["curves"] = [{"image": "docs/figures/sac_curve.png", "caption": "score against env steps"}]
+    mpc = entry("MPC", {"v1/paper": 0.5})
+    mpc["solve_time"] = {"mean_s": 0.00042, "max_s": 0.0011}
+    board = tmp_path / "leaderboard"
+    (board / "plots").mkdir(parents=True)
+    shutil.move(tmp_path / "plots" / "p1.png", board / "plots" / "p1.png")
+    (tmp_path / "docs" / "figures").mkdir(parents=True)
+    _png(tmp_path / "docs" / "figures" / "sac_curve.png")
+    write_board(board, {"p1.json": p1, "p3.json": entry("P3", {"v1/paper": 0.3, "v1/randomized": 0.8}),
+                        "p2.json": sac, "mpc.json": mpc})
+    page = LB.build(board)["html"]
     flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
              f"--user-data-dir={tmp_path / 'profile'}"]
     dom = subprocess.run([exe, *flags, "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=120)
@@ -238,9 +253,19 @@ def test_html_page_renders_sorted_tables_and_plots_in_headless_chromium(tmp_path
     assert suites == ["v1/paper", "v1/randomized"]
     paper = reader.tables[0]["rows"]
     assert paper[0][:4] == ["#", "Entry", "Kind", "Score (mrad) ↓"]
-    assert [r[1] for r in paper[1:]] == ["P3", "P2", "P1 PID"]
-    assert [float(r[3]) for r in paper[1:]] == [0.3, 1.1, 9.0]
-    assert reader.imgs == ["plots/p1.png"]
+    assert [r[1] for r in paper[1:]] == ["P3", "MPC", "SAC", "P1 PID"]
+    assert [float(r[3]) for r in paper[1:]] == [0.3, 0.5, 1.1, 9.0]
+    rate, solve = paper[0].index("Control rate"), paper[0].index("Solve time")
+    assert [r[rate] for r in paper[1:]] == ["1 kHz", "1 kHz", "100 Hz", "1 kHz"]
+    assert paper[2][solve] == "0.42 ms/step (max 1.1)" and paper[1][solve] == "—"
+    assert reader.imgs == ["plots/p1.png", "../docs/figures/sac_curve.png"]
+    # every thumbnail links to its full-size image; the docs are linked
+    assert "plots/p1.png" in reader.links and "../docs/figures/sac_curve.png" in reader.links
+    for href in ("../docs/benchmark.md", "../docs/benchmark.md#2-metrics", "../docs/leaderboard.md#how-to-submit-an-entry"):
+        assert href in reader.links
+    assert "rl-learning-curves" in reader.h2
+    for href in ("../docs/benchmark.md", "../docs/leaderboard.md"):
+        assert (REPO / href[3:]).is_file()
     # and a screenshot of the rendered page is a real, non-blank image
     shot = tmp_path / "shot.png"
     s = subprocess.run([exe, *flags, f"--screenshot={shot}", "--window-size=1200,800", page.as_uri()],
@@ -268,3 +293,149 @@ def test_builder_puts_the_paper_table_between_the_project_readme_markers(tmp_pat
     plain = tmp_path / "other.md"
     plain.write_text("no markers")
     assert "project_readme" not in LB.build(board, readme=plain) and plain.read_text() == "no markers"
+
+
+# ---------------------------------------------------------------- gaming by malformed results
+
+def _board_with(tmp_path, e, fname="e.json"):
+    write_board(tmp_path, {fname: e, "ok.json": entry("Honest", {"v1/paper": 2.0})})
+    return tmp_path
+
+
+def _build_error(root) -> str:
+    with pytest.raises(LB.EntryError) as ei:
+        LB.build(root)
+    assert not (root / "README.md").exists() and not (root / "index.html").exists()
+    return str(ei.value)
+
+
+@pytest.mark.parametrize("token", ["NaN", "Infinity", "-Infinity"])
+@pytest.mark.parametrize("field", ["score", "rms_error", "episodes"])
+def test_non_finite_numbers_in_an_entry_file_are_refused(tmp_path, token, field):
+    e = entry("Cheat", {"v1/paper": 1.0})
+    write_board(tmp_path, {"e.json": e})
+    p = tmp_path / "entries" / "e.json"
+    d = json.loads(p.read_text())
+    d["results"]["v1/paper"][field] = "@@"
+    p.write_text(json.dumps(d).replace('"@@"', token))
+    msg = _build_error(tmp_path)
+    assert "entries/e.json" in msg and f"non-finite number {token}" in msg
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+@pytest.mark.parametrize("field", ["score", "max_error", "episodes", "failures"])
+def test_non_finite_numbers_fail_the_schema_check_too(value, field):
+    """For entries built in Python (json.dumps would write NaN): the validator names the field."""
+    e = entry("Cheat", {"v1/paper": 1.0})
+    e["results"]["v1/paper"][field] = value
+    errs = LB.validate_entry(e, "e.json")
+    assert f"results/v1/paper/{field}" in [f for _, f, _ in errs], errs
+
+
+def test_an_entry_whose_stated_score_differs_from_its_episodes_is_refused(tmp_path):
+    e = entry("Cheat", {"v1/paper": 5.0})
+    e["results"]["v1/paper"]["score"] = 0.001          # claims first place
+    msg = _build_error(_board_with(tmp_path, e))
+    assert "field 'results/v1/paper/score'" in msg and "episode records give 5.0" in msg
+    # editing the result file's score as well does not help: the episodes decide
+    e = entry("Cheat2", {"v1/paper": 5.0})
+    rf = e["results"]["v1/paper"]["result_file"]
+    e["results"]["v1/paper"]["score"] = 0.001
+    root = tmp_path / "b2"
+    _board_with(root, e)
+    doc = json.loads((root / rf).read_text())
+    doc["score"] = doc["aggregate"]["score"] = 0.001
+    (root / rf).write_text(json.dumps(doc))
+    assert "episode records give 5.0" in _build_error(root)
+
+
+@pytest.mark.parametrize("tamper, message", [
+    (lambda d: d["episodes"][0].__setitem__("rms_error", float("nan")), "non-finite number NaN"),
+    (lambda d: d["episodes"][0].__setitem__("rms_error", "0"), "episodes/0/rms_error"),
+    (lambda d: d["episodes"][0].__setitem__("rms_error", -1.0), "finite non-negative"),
+    (lambda d: d["episodes"][0].__setitem__("seed", 1), "is not an episode of v1/paper"),
+    (lambda d: d["episodes"].pop(), "complete"),
+    (lambda d: d["episodes"].append(dict(d["episodes"][0])), "repeated episode id"),
+    (lambda d: d["suite"].__setitem__("key", "v1/current"), "is a result of suite 'v1/current'"),
+    (lambda d: d.__setitem__("episodes", []), "non-empty list"),
+])
+def test_tampered_result_files_are_refused(tmp_path, tamper, message):
+    e = entry("Cheat", {"v1/paper": 5.0})
+    rf = e["results"]["v1/paper"]["result_file"]
+    _board_with(tmp_path, e)
+    doc = json.loads((tmp_path / rf).read_text())
+    tamper(doc)
+    (tmp_path / rf).write_text(json.dumps(doc))
+    msg = _build_error(tmp_path)
+    assert "entries/e.json" in msg and message in msg
+
+
+@pytest.mark.parametrize("content", [b"", b"   \n", b'{"format": "uwarm-res', b"\xff\xfe"])
+def test_empty_or_unparsable_files_are_refused(tmp_path, content):
+    e = entry("A", {"v1/paper": 5.0})
+    rf = e["results"]["v1/paper"]["result_file"]
+    _board_with(tmp_path, e)
+    (tmp_path / rf).write_bytes(content)
+    assert rf in _build_error(tmp_path)
+    (tmp_path / rf).write_text(json.dumps(_RESULT_DOCS[rf]))
+    LB.build(tmp_path)
+    (tmp_path / "entries" / "e.json").write_bytes(content)          # a 0-byte entry (a killed copy)
+    with pytest.raises(LB.EntryError, match=r"entries/e.json: field '\(file\)'"):
+        LB.build(tmp_path)
+
+
+def test_a_missing_result_file_or_bad_plot_is_refused(tmp_path):
+    e = entry("A", {"v1/paper": 5.0})
+    e["results"]["v1/paper"]["plot"] = "plots/a.png"
+    _board_with(tmp_path, e)
+    (tmp_path / "plots").mkdir()
+    (tmp_path / "plots" / "a.png").write_bytes(b"")
+    assert "plots/a.png: empty or not a PNG file" in _build_error(tmp_path)
+    (tmp_path / "plots" / "a.png").unlink()
+    (tmp_path / e["results"]["v1/paper"]["result_file"]).unlink()
+    msg = _build_error(tmp_path)
+    assert "no such file" in msg and "plots/a.png" in msg
+
+
+@pytest.mark.parametrize("name", [
+    "[click](https://evil.example)", "![x](plots/a.png)", "<img src=x onerror=alert(1)>", "a|b", "`code`",
+    "visit https://evil.example", "Good\u202eliveD", "a\u2066b", "bell\x07", "new\nline", "zero\u200bwidth", " lead",
+])
+def test_unsafe_entry_names_are_refused(name):
+    e = entry("X", {"v1/paper": 1.0})
+    e["name"] = name
+    assert "name" in [f for _, f, _ in LB.validate_entry(e)]
+    with pytest.raises(LB.EntryError):
+        LB.check_name(name)
+
+
+def test_every_generated_file_escapes_entry_text(tmp_path):
+    e = entry("Star *bold* _it_ ~s~ !bang & co", {"v1/paper": 1.0})
+    e["curves"] = [{"image": "docs/figures/c.png", "caption": "<script>x</script> [l](http://e) ![i](j) \u202eevil"}]
+    board = tmp_path / "leaderboard"
+    write_board(board, {"e.json": e})
+    (tmp_path / "docs" / "figures").mkdir(parents=True)
+    _png(tmp_path / "docs" / "figures" / "c.png")
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- leaderboard:start -->\n<!-- leaderboard:end -->\n")
+    out = LB.build(board)
+    md, page, top = out["readme"].read_text(), out["html"].read_text(), readme.read_text()
+    for text in (md, top):
+        assert "Star \\*bold\\* \\_it\\_ \\~s\\~ \\!bang &amp; co" in text
+    assert "\\[l\\](http://e) \\!\\[i\\](j)" in md and "&lt;script&gt;" in md
+    assert "<script" not in page and "<script" not in md
+    for text in (md, page, top):
+        assert "\u202e" not in text
+    assert "Star *bold* _it_ ~s~ !bang &amp; co" in page
+
+
+def test_build_reports_counts_and_cleans_orphaned_temps(tmp_path):
+    write_board(tmp_path, {"a.json": entry("A", {"v1/paper": 1.0, "v1/current": 2.0}),
+                           "b.json": entry("B", {"v1/paper": 3.0})})
+    dead = tmp_path / "entries" / ".a.json.999999999.abc123.tmp"     # pid that cannot exist
+    dead.write_text("{")
+    live = tmp_path / "entries" / f".b.json.{os.getpid()}.abc123.tmp"
+    live.write_text("{")
+    out = LB.build(tmp_path)
+    assert out.entries == 2 and out.results == 3
+    assert out.cleaned == [dead] and not dead.exists() and live.exists()
