@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# Score the reference policies P1–P3 and every trained model in baselines/rl/models/ on all
-# v1 suites, add them to the leaderboard (leaderboard/entries/), and rebuild it.
-# Needs the package installed (pip install .) with the environments and policies.
+# Score the reference policies P1–P3 and every RL policy in baselines/rl/models/ on all v1 suites,
+# add them to the leaderboard (leaderboard/entries/), and rebuild it.
+# RL policies are scored from their ONNX exports (<name>.onnx + <name>.onnx.json), which run as
+# data: no code from a model file executes. A model that has only its SB3 .zip is exported first
+# with `uwarm export`, which reads the zip's weights only (torch weights_only, metadata as JSON).
+# Needs the package installed (pip install '.[rl]': the export needs torch and stable-baselines3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -12,7 +15,12 @@ for p in pid rbf-smc rbf-smc-model; do
   uwarm evaluate --policy "$p" "${SUITES[@]}" --out results/entries --entry
 done
 shopt -s nullglob
-for m in baselines/rl/models/*.zip; do
+for z in baselines/rl/models/*.zip; do
+  if [[ ! -f "${z%.zip}.onnx" ]]; then
+    uwarm export --policy "$z" --out "${z%.zip}.onnx"
+  fi
+done
+for m in baselines/rl/models/*.onnx; do
   uwarm evaluate --policy "$m" "${SUITES[@]}" --out results/entries --entry
 done
 uwarm leaderboard
