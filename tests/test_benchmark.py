@@ -588,3 +588,24 @@ def test_every_suite_episode_is_feasible_within_the_torque_limits(key):
 ])
 def test_result_file_names_are_safe(text, expected):
     assert R.safe_name(text) == expected
+
+
+def test_residual_and_loading_do_not_import_each_other():
+    """The residual wrapper builds its base from the built-in table, not from the loader."""
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium as gym, underwater_arm.benchmark.residual as r; "
+            "env = gym.make('UnderwaterArmResidual-v0', base='pid'); "
+            "print('underwater_arm.benchmark.loading' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
+    import ast
+    from pathlib import Path
+
+    src = Path(bm.__file__).parent
+    for mod, other in (("residual", "loading"), ("builtin", "loading"), ("builtin", "residual")):
+        tree = ast.parse((src / f"{mod}.py").read_text())
+        names = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        assert other not in names, f"{mod}.py imports .{other}"

@@ -48,6 +48,20 @@ def test_bad_arguments_give_clear_errors_and_exit_2(args, message, capsys):
     assert message in err
 
 
+@pytest.mark.parametrize("command, words", [
+    ("benchmark", ["P1", "P2", "P3", "summary.md", "complete: false"]),
+    ("evaluate", ["PATH.onnx", "--trust-code", "arbitrary code"]),
+    ("export", ["weights", "PATH.onnx.json", "--trust-code", "action_repeat"]),
+    ("leaderboard", ["recompute", "Exits 1"]),
+])
+def test_every_command_help_has_a_description(command, words, capsys):
+    rc, out, _ = run_cli([command, "--help"], capsys)
+    text = " ".join(out.split())
+    assert rc == 0
+    for w in words:
+        assert w in text, w
+
+
 def test_suites_lists_every_suite_and_the_reserved_range(capsys):
     rc, out, _ = run_cli(["suites"], capsys)
     assert rc == 0
@@ -301,6 +315,9 @@ def test_benchmark_command_flow_with_stand_in_env_and_policies(tmp_path, capsys,
         + ["summary.md"])
     summary = (tmp_path / "summary.md").read_text()
     assert "![plot](P1-double-loop-PID_v1_paper.png)" in summary
+    # a run of fewer episodes than the suite has says so, in the output, the table and the files
+    assert "PARTIAL run: 2 of 10 episodes" in out and "PARTIAL: 2 of 10 episodes (complete: false)" in out
+    assert "**Partial run**: 2 of 10 episodes" in summary
     assert f"are in {tmp_path.resolve()}/" in out
     for line in ("P1 double-loop PID", "P2 RBF adaptive sliding mode", "P3 RBF-SMC + identified model"):
         assert line in out

@@ -132,7 +132,8 @@ def atomic_write_json(path, obj) -> Path:
 
 def git_commit(start: "str | os.PathLike | None" = None) -> str | None:
     """The commit hash of the git checkout containing ``start`` (default: this package's
-    source, then the working directory), with ``-dirty`` if it has uncommitted changes; None
+    source, then the working directory), with ``-dirty`` if its code (python/, rust/, envs/, the
+Cargo and pyproject files) has uncommitted changes; None
     outside a checkout or without git."""
     cands = [Path(start)] if start else [Path(__file__).resolve().parent, Path.cwd()]
     for c in cands:
@@ -141,7 +142,10 @@ def git_commit(start: "str | os.PathLike | None" = None) -> str | None:
                                text=True, timeout=10)
             if h.returncode != 0:
                 continue
-            d = subprocess.run(["git", "-C", str(c), "status", "--porcelain", "--untracked-files=no"],
+            # "dirty" means uncommitted changes to the code, not to results or docs (a scored
+            # run that updates leaderboard/ must not mark the next run dirty)
+            d = subprocess.run(["git", "-C", str(c), "status", "--porcelain", "--untracked-files=no", "--",
+                                ":/python", ":/rust", ":/envs", ":/Cargo.toml", ":/Cargo.lock", ":/pyproject.toml"],
                                capture_output=True, text=True, timeout=10)
             return h.stdout.strip() + ("-dirty" if d.stdout.strip() else "")
         except (OSError, subprocess.SubprocessError):
