@@ -176,7 +176,11 @@ def export_sb3(model_path: "str | Path", out: "str | Path", *, trust_code: bool 
     file name of a ``VecNormalize.save`` pickle beside the model). A ``vecnormalize`` pickle is
     read only with ``trust_code``.
     """
-    import torch
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch
+    except ImportError as exc:
+        raise PolicySpecError(f"uwarm export needs torch and stable-baselines3 (pip install '.[rl]'): {exc}") from None
 
     from . import loading
 
