@@ -39,6 +39,8 @@ def run_cli(args, capsys):
     (["evaluate", "--policy", "/nonexistent/model.zip"], "no such model file"),
     (["evaluate"], "--policy"),
     (["evaluate", "--policy", "pid", "--policy", "rbf-smc", "--name", "x"], "--name names one result"),
+    (["evaluate", "--policy", "pid", "--entry", "--name", "[x](https://e.example)"], "not a valid entry name"),
+    (["export", "--policy", "pid", "--out", "x.onnx"], "expected a PATH.zip"),
     ([], "COMMAND"),
     (["frobnicate"], "invalid choice"),
 ])

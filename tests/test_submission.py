@@ -360,3 +360,31 @@ def test_action_repeat_from_the_sidecar_is_applied_and_reported(models, tmp_path
     pol, info = loading.load_policy(str(p))
     assert isinstance(pol, HeldActionPolicy) and pol.k == 10
     assert info["action_repeat"] == 10 and info["control_rate_hz"] == 100.0
+
+
+def test_training_wrapper_shows_the_agent_the_observations_the_harness_does():
+    from underwater_arm.benchmark.action_repeat import ActionRepeatWrapper
+
+    k, suite = 9, small_suite(1, 200)
+    ep = suite.episodes[0]
+
+    class Recorder(LinearFeedback):
+        seen: list = []
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            self.seen.append(np.array(obs, copy=True))
+            return super().predict(obs)
+
+    rec = Recorder()
+    bm.run_suite(HeldActionPolicy(rec, k), suite, progress=False, batched=False)
+    env = ActionRepeatWrapper(gym.make(suite.env_id, **bm.env_kwargs(ep)), k)
+    obs, _ = env.reset(seed=ep.seed)
+    seen, steps = [obs], 0
+    while steps < ep.steps:
+        obs, _, term, trunc, info = env.step(LinearFeedback().predict(obs)[0])
+        steps += info["action_repeat_steps"]
+        if term or trunc or steps >= ep.steps:
+            break
+        seen.append(obs)
+    assert len(seen) == len(rec.seen) == -(-ep.steps // k)
+    np.testing.assert_array_equal(np.array(seen), np.array(rec.seen))

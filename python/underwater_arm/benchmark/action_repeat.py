@@ -60,3 +60,31 @@ class HeldActionPolicy:
             self._held = np.array(a, copy=True)
         self._t += 1
         return self._held.copy(), state
+
+
+def _gym_wrapper_base():
+    import gymnasium as gym
+
+    return gym.Wrapper
+
+
+class ActionRepeatWrapper(_gym_wrapper_base()):
+    """The training-side counterpart of :class:`HeldActionPolicy`: one ``step(a)`` applies ``a``
+    for ``k`` env steps (fewer if the episode ends first) and returns the last observation,
+    ``terminated``/``truncated`` and info, and the sum of the k rewards;
+    ``info["action_repeat_steps"]`` is the number of env steps taken. An agent trained through it
+    sees exactly the observations the scoring harness gives it with ``action_repeat = k``."""
+
+    def __init__(self, env, k: int):
+        super().__init__(env)
+        self.k = check_action_repeat(k)
+
+    def step(self, action):
+        total = 0.0
+        for i in range(self.k):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            total += float(reward)
+            if terminated or truncated:
+                break
+        info = dict(info, action_repeat_steps=i + 1)
+        return obs, total, terminated, truncated, info
