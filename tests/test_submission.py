@@ -264,6 +264,7 @@ def test_corrupt_or_foreign_files_give_one_line_naming_the_file(models, tmp_path
     ({"observation_normalization": {"mean": [0.0] * 42, "var": [-1.0] * 42, "clip": 10.0, "epsilon": 1e-8}},
      "field 'observation_normalization'"),
     ({"residual": {"base": "my_controller.py", "bound": 0.1}}, "field 'residual'"),
+    ({"residual": {"base": "pid", "bound": 0.1}, "kind": "rl"}, "field 'kind'"),
     ({"onnx": {"sha256": "0" * 64}}, "field 'onnx/sha256'"),
     ({"exec": "import os"}, "Additional properties"),
 ])
@@ -296,6 +297,17 @@ def test_graphs_with_custom_operators_or_wrong_shapes_are_refused(tmp_path):
     custom = save([helper.make_node("RunPython", ["obs"], ["action"], domain="evil.ops")], "c.onnx", domain="evil.ops")
     with pytest.raises(loading.PolicySpecError, match="not standard ONNX"):
         OP.check_graph(custom)
+    body = helper.make_graph([helper.make_node("Identity", ["c"], ["c_out"])], "body",
+                             [helper.make_tensor_value_info("i", TensorProto.INT64, []),
+                              helper.make_tensor_value_info("c", TensorProto.BOOL, [])],
+                             [helper.make_tensor_value_info("c_out", TensorProto.BOOL, [])])
+    trip = helper.make_node("Constant", [], ["n"], value=helper.make_tensor("n", TensorProto.INT64, [], [2 ** 62]))
+    cond = helper.make_node("Constant", [], ["t"], value=helper.make_tensor("t", TensorProto.BOOL, [], [True]))
+    loop = save([trip, cond, helper.make_node("Loop", ["n", "t"], [], body=body),
+                 helper.make_node("Identity", ["obs"], ["o6"]),
+                 helper.make_node("Slice", ["o6", "s0", "s6", "ax"], ["action"])], "loop.onnx")
+    with pytest.raises(loading.PolicySpecError, match="control-flow operator"):
+        OP.check_graph(loop)       # a 2⁶² trip count would hang the scorer
     wrong = save([helper.make_node("Identity", ["obs"], ["action"])], "w.onnx", in_dim=10, out_dim=10)
     with pytest.raises(loading.PolicySpecError, match=r"shape \(N, 42\)"):
         OP.check_graph(wrong)

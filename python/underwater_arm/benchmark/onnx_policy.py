@@ -32,6 +32,11 @@ SIDECAR_FORMAT = "uwarm-onnx-policy/1"
 MAX_ONNX_BYTES = 256 * 1024 * 1024
 #: Operator domains a graph may use (the standard ONNX operators).
 ALLOWED_DOMAINS = ("", "ai.onnx", "ai.onnx.ml")
+#: Operators refused in a policy graph: control flow (a loop with a huge trip count would hang the
+#: scorer; a feed-forward policy needs none).
+REFUSED_OPS = ("Loop", "Scan", "If", "SequenceMap")
+#: Largest number of nodes in a policy graph.
+MAX_NODES = 100_000
 #: Observation and action sizes of the protocol-v1 envs (7n and n for n = 6 joints).
 OBS_DIM, ACT_DIM = 42, 6
 
@@ -95,6 +100,8 @@ def check_sidecar(meta, file: str = "<sidecar>") -> dict:
                 raise PolicySpecError(f"{file}: field 'observation_normalization/{k}': expected {OBS_DIM} "
                                       f"numbers (one per observation entry), got {len(norm[k])}")
     kind = meta.get("kind")
+    if meta.get("residual") and kind not in (None, "residual-rl"):
+        raise PolicySpecError(f"{file}: field 'kind': a policy with a 'residual' base is of kind 'residual-rl', got {kind!r}")
     if kind == "residual-rl" and not meta.get("residual"):
         raise PolicySpecError(f"{file}: field 'residual': kind 'residual-rl' needs {{\"base\": ..., \"bound\": ...}}")
     if kind in (None, "rl", "residual-rl") and meta.get("training_budget") is None:
@@ -158,14 +165,21 @@ def check_graph(path: "str | Path"):
     for t in list(model.graph.initializer):
         if t.data_location == onnx.TensorProto.EXTERNAL:
             raise PolicySpecError(f"{p}: tensor {t.name!r} refers to external data; export a self-contained file")
-    try:
-        onnx.checker.check_model(model)
-    except Exception as exc:
-        raise PolicySpecError(f"{p}: not a valid ONNX model ({str(exc).splitlines()[0][:200]})") from None
     doms = sorted({op.domain for op in model.opset_import} | {n.domain for n in model.graph.node})
     bad = [d for d in doms if d not in ALLOWED_DOMAINS]
     if bad:
         raise PolicySpecError(f"{p}: operator domain(s) {bad} are not standard ONNX; only {list(ALLOWED_DOMAINS)} run")
+    if model.functions:
+        raise PolicySpecError(f"{p}: the graph defines local functions; export a flat graph of standard operators")
+    if len(model.graph.node) > MAX_NODES:
+        raise PolicySpecError(f"{p}: {len(model.graph.node)} nodes, more than the {MAX_NODES} a policy graph may have")
+    ctl = sorted({n.op_type for n in model.graph.node if n.op_type in REFUSED_OPS})
+    if ctl:
+        raise PolicySpecError(f"{p}: control-flow operator(s) {ctl} are refused in a policy graph")
+    try:
+        onnx.checker.check_model(model)
+    except Exception as exc:
+        raise PolicySpecError(f"{p}: not a valid ONNX model ({str(exc).splitlines()[0][:200]})") from None
     init = {t.name for t in model.graph.initializer}
     inputs = [i for i in model.graph.input if i.name not in init]
     if len(inputs) != 1 or len(model.graph.output) != 1:
