@@ -166,7 +166,10 @@ def test_benchmark_command_scores_p1_p2_p3_and_says_where_results_are(tmp_path, 
     rc, out, err = run_cli(["benchmark", "--out", str(tmp_path), "--episodes", "1", "--quiet"], capsys)
     assert rc == 0, err
     results = {p.name: json.loads(p.read_text()) for p in tmp_path.glob("*.json")}
-    assert len(results) == 3 and len(list(tmp_path.glob("*.png"))) == 3 and (tmp_path / "summary.md").exists()
+    assert len(results) == 3 and (tmp_path / "summary.md").exists()
+    # one tracking plot per policy, plus the comparison figure of the three
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) == 4 and "comparison_v1-paper.png" in pngs
     assert str(tmp_path.resolve()) in out
     score = {r["policy"]["spec"]: r["score"] for r in results.values()}
     # docs/model.md §11: P3 < P2 < P1 on the paper scenario
