@@ -317,7 +317,7 @@ def test_benchmark_command_flow_with_stand_in_env_and_policies(tmp_path, capsys,
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [f"{stem}_v1_paper.{ext}" for stem in ("P1-double-loop-PID", "P2-RBF-adaptive-sliding-mode",
                                                "P3-RBF-SMC-identified-model") for ext in ("json", "png")]
-        + ["summary.md"])
+        + ["comparison_v1-paper.png", "summary.md"])
     summary = (tmp_path / "summary.md").read_text()
     assert "![plot](P1-double-loop-PID_v1_paper.png)" in summary
     # a run of fewer episodes than the suite has says so, in the output, the table and the files
