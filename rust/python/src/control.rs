@@ -1,7 +1,7 @@
 //! Bindings of `uwarm_core::ident` (identification) and `uwarm_core::control` (reference
 //! controllers and the fast episode path). Conversion only; the algorithms live in the core.
 
-use crate::convert::{self, matrix, vec_n, Count, PathArg, Real, Seed, Text};
+use crate::convert::{self, matrix, vec_n, PathArg, Text};
 use crate::errors::{invalid, to_py};
 use crate::{ArmModel, Disturbance, FourierTrajectory, TemperatureSchedule};
 use numpy::{PyArray1, PyArray2};
@@ -45,7 +45,7 @@ impl IdentifiedModel {
     }
     /// Parse TOML text.
     #[staticmethod]
-    #[pyo3(signature = (text, name = Text("<string>".into())))]
+    #[pyo3(signature = (text, name = Text("<string>".into())), text_signature = "(text, name='<string>')")]
     fn from_toml_string(text: Text, name: Text) -> PyResult<Self> {
         Self::wrap(ident::IdentifiedModel::from_toml_str(&text.0, &name.0).map_err(to_py)?)
     }
@@ -160,9 +160,8 @@ fn data_dict<'py>(py: Python<'py>, d: &ident::IdentData) -> PyResult<Bound<'py, 
 
 /// Regressor H(q, q̇, q̈) (dof × 14·dof) of eqs. (27)–(28) for `model`'s kinematics.
 #[pyfunction]
-#[pyo3(signature = (model, q, qd, qdd, sign_epsilon = Real(0.02)))]
-fn regressor<'py>(py: Python<'py>, model: &ArmModel, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, qdd: &Bound<'py, PyAny>, sign_epsilon: Real) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let sign_epsilon = sign_epsilon.0;
+#[pyo3(signature = (model, q, qd, qdd, sign_epsilon = 0.02))]
+fn regressor<'py>(py: Python<'py>, model: &ArmModel, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, qdd: &Bound<'py, PyAny>, #[pyo3(from_py_with = convert::real)] sign_epsilon: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let n = model.model.dof();
     let (q, v, a) = (vec_n(q, "q", n)?, vec_n(qd, "qd", n)?, vec_n(qdd, "qdd", n)?);
     if !(sign_epsilon >= 0.0 && sign_epsilon.is_finite()) {
@@ -189,19 +188,18 @@ fn true_parameters<'py>(py: Python<'py>, model: &ArmModel) -> Bound<'py, PyArray
 /// Identification data on `trajectory` from `model`'s dry inverse dynamics (docs/model.md §10):
 /// dict of (samples × dof) arrays "q", "qd", "qdd", "tau".
 #[pyfunction]
-#[pyo3(signature = (model, trajectory, *, duration = Real(10.0), sample_period = Real(0.001), temperature = Real(25.0), torque_noise = None, seed = Seed(0)))]
+#[pyo3(signature = (model, trajectory, *, duration = 10.0, sample_period = 0.001, temperature = 25.0, torque_noise = None, seed = 0))]
 #[allow(clippy::too_many_arguments)]
 fn generate_identification_data<'py>(
     py: Python<'py>,
     model: &ArmModel,
     trajectory: &FourierTrajectory,
-    duration: Real,
-    sample_period: Real,
-    temperature: Real,
+    #[pyo3(from_py_with = convert::real)] duration: f64,
+    #[pyo3(from_py_with = convert::real)] sample_period: f64,
+    #[pyo3(from_py_with = convert::real)] temperature: f64,
     torque_noise: Option<&Bound<'py, PyAny>>,
-    seed: Seed,
+    #[pyo3(from_py_with = convert::seed)] seed: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (duration, sample_period, temperature, seed) = (duration.0, sample_period.0, temperature.0, seed.0);
     let noise = match torque_noise {
         Some(o) => Some(vec_n(o, "torque_noise", model.model.dof())?),
         None => None,
@@ -216,10 +214,9 @@ fn generate_identification_data<'py>(
 /// Identify base parameters from data (arrays samples × dof); `model` supplies the kinematics
 /// only. Returns an `IdentifiedModel` (validation_error empty).
 #[pyfunction]
-#[pyo3(signature = (model, q, qd, qdd, tau, *, sign_epsilon = Real(0.02), stride = Count(1)))]
+#[pyo3(signature = (model, q, qd, qdd, tau, *, sign_epsilon = 0.02, stride = 1))]
 #[allow(clippy::too_many_arguments)]
-fn identify(py: Python<'_>, model: &ArmModel, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>, qdd: &Bound<'_, PyAny>, tau: &Bound<'_, PyAny>, sign_epsilon: Real, stride: Count) -> PyResult<IdentifiedModel> {
-    let (sign_epsilon, stride) = (sign_epsilon.0, stride.0);
+fn identify(py: Python<'_>, model: &ArmModel, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>, qdd: &Bound<'_, PyAny>, tau: &Bound<'_, PyAny>, #[pyo3(from_py_with = convert::real)] sign_epsilon: f64, #[pyo3(from_py_with = convert::count)] stride: usize) -> PyResult<IdentifiedModel> {
     let d = data_from(q, qd, qdd, tau, model.model.dof())?;
     check_regressor_size(&d, stride)?;
     if !(sign_epsilon >= 0.0 && sign_epsilon.is_finite()) {
@@ -247,9 +244,8 @@ fn validate<'py>(py: Python<'py>, identified: &IdentifiedModel, q: &Bound<'py, P
 
 /// Base-parameter indices (into the 14·dof vector) of the stacked regressor of the data.
 #[pyfunction]
-#[pyo3(signature = (model, q, qd, qdd, *, sign_epsilon = Real(0.02)))]
-fn base_parameter_indices(model: &ArmModel, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>, qdd: &Bound<'_, PyAny>, sign_epsilon: Real) -> PyResult<Vec<usize>> {
-    let sign_epsilon = sign_epsilon.0;
+#[pyo3(signature = (model, q, qd, qdd, *, sign_epsilon = 0.02))]
+fn base_parameter_indices(model: &ArmModel, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>, qdd: &Bound<'_, PyAny>, #[pyo3(from_py_with = convert::real)] sign_epsilon: f64) -> PyResult<Vec<usize>> {
     if !(sign_epsilon >= 0.0 && sign_epsilon.is_finite()) {
         return Err(invalid("sign_epsilon", sign_epsilon.to_string(), "a finite ε ≥ 0 rad/s"));
     }
@@ -264,9 +260,8 @@ fn base_parameter_indices(model: &ArmModel, q: &Bound<'_, PyAny>, qd: &Bound<'_,
 /// 25 °C, optional torque noise σ per joint, seeded), least squares, validation on the
 /// tracking trajectory.
 #[pyfunction]
-#[pyo3(signature = (model = None, *, torque_noise = None, seed = Seed(0)))]
-fn paper_identification(py: Python<'_>, model: Option<&ArmModel>, torque_noise: Option<&Bound<'_, PyAny>>, seed: Seed) -> PyResult<IdentifiedModel> {
-    let seed = seed.0;
+#[pyo3(signature = (model = None, *, torque_noise = None, seed = 0))]
+fn paper_identification(py: Python<'_>, model: Option<&ArmModel>, torque_noise: Option<&Bound<'_, PyAny>>, #[pyo3(from_py_with = convert::seed)] seed: u64) -> PyResult<IdentifiedModel> {
     let m: Arc<core::Model> = match model {
         Some(m) => m.model.clone(),
         None => Arc::new(core::paper_model()),

@@ -193,6 +193,24 @@ impl<'py> FromPyObject<'_, 'py> for FlagList {
     }
 }
 
+/// `#[pyo3(from_py_with = convert::real)]`: a [`Real`] as f64 (so that the signature's default
+/// stays a literal that PyO3 can show in `__text_signature__`). Likewise `flag`, `seed`, `count`.
+pub fn real(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    obj.extract::<Real>().map(|r| r.0)
+}
+/// A [`Flag`] as bool.
+pub fn flag(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+    obj.extract::<Flag>().map(|r| r.0)
+}
+/// A [`Seed`] as u64.
+pub fn seed(obj: &Bound<'_, PyAny>) -> PyResult<u64> {
+    obj.extract::<Seed>().map(|r| r.0)
+}
+/// A [`Count`] as usize.
+pub fn count(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
+    obj.extract::<Count>().map(|r| r.0)
+}
+
 /// Why an array-like was refused, before the argument's name is known.
 pub struct Refusal {
     cls: &'static str,

@@ -7,7 +7,7 @@ mod convert;
 mod env;
 mod errors;
 
-use convert::{read_into, vec_n, Buf, Flag, PathArg, Real, Seed, Text, Vec3};
+use convert::{read_into, vec_n, Buf, Flag, PathArg, Real, Text, Vec3};
 use errors::{invalid, to_py};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -41,9 +41,9 @@ impl ArmModel {
         self.data.lock().unwrap_or_else(|p| p.into_inner())
     }
     /// A temperature (°C) inside the model's valid friction range (docs/model.md §4).
-    fn temp(&self, t: Real) -> PyResult<f64> {
-        self.model.check_temperature("temperature", t.0).map_err(to_py)?;
-        Ok(t.0)
+    fn temp(&self, t: f64) -> PyResult<f64> {
+        self.model.check_temperature("temperature", t).map_err(to_py)?;
+        Ok(t)
     }
 }
 
@@ -111,7 +111,7 @@ impl ArmModel {
 
     /// Parse an arm file's text.
     #[staticmethod]
-    #[pyo3(signature = (text, name = Text("<string>".into())))]
+    #[pyo3(signature = (text, name = Text("<string>".into())), text_signature = "(text, name='<string>')")]
     fn from_toml_string(text: Text, name: Text) -> PyResult<Self> {
         core::model_from_toml_str(&text.0, &name.0).map(ArmModel::wrap).map_err(to_py)
     }
@@ -125,32 +125,32 @@ impl ArmModel {
     /// Import a URDF (serial chain of revolute/continuous joints; fixed joints merged).
     /// In air unless `water_density` > 0.
     #[staticmethod]
-    #[pyo3(signature = (path, gravity = Vec3([0.0, 0.0, -9.81]), *, water_density = Real(0.0), link_density = None,
-        cylinders_from_collision = Flag(false), drag_coefficient = Real(1.2), added_mass_coefficient = Real(1.0),
-        current = Vec3([0.0; 3]), dt = Real(0.001), velocity_limit = Real(20.0)))]
+    #[pyo3(signature = (path, gravity = Vec3([0.0, 0.0, -9.81]), *, water_density = 0.0, link_density = None,
+        cylinders_from_collision = false, drag_coefficient = 1.2, added_mass_coefficient = 1.0,
+        current = Vec3([0.0; 3]), dt = 0.001, velocity_limit = 20.0))]
     #[allow(clippy::too_many_arguments)]
     fn from_urdf(
         path: PathArg,
         gravity: Vec3,
-        water_density: Real,
+        #[pyo3(from_py_with = convert::real)] water_density: f64,
         link_density: Option<Real>,
-        cylinders_from_collision: Flag,
-        drag_coefficient: Real,
-        added_mass_coefficient: Real,
+        #[pyo3(from_py_with = convert::flag)] cylinders_from_collision: bool,
+        #[pyo3(from_py_with = convert::real)] drag_coefficient: f64,
+        #[pyo3(from_py_with = convert::real)] added_mass_coefficient: f64,
         current: Vec3,
-        dt: Real,
-        velocity_limit: Real,
+        #[pyo3(from_py_with = convert::real)] dt: f64,
+        #[pyo3(from_py_with = convert::real)] velocity_limit: f64,
     ) -> PyResult<Self> {
         let opts = core::urdf::UrdfOptions {
             gravity: nalgebra::Vector3::from(gravity.0),
-            water_density: water_density.0,
+            water_density: water_density,
             link_density: link_density.map(|r| r.0),
-            cylinders_from_collision: cylinders_from_collision.0,
-            drag_coefficient: drag_coefficient.0,
-            added_mass_coefficient: added_mass_coefficient.0,
+            cylinders_from_collision: cylinders_from_collision,
+            drag_coefficient: drag_coefficient,
+            added_mass_coefficient: added_mass_coefficient,
             current: nalgebra::Vector3::from(current.0),
-            dt: dt.0,
-            velocity_limit: velocity_limit.0,
+            dt: dt,
+            velocity_limit: velocity_limit,
         };
         core::urdf::model_from_urdf(&path.0, &opts).map(ArmModel::wrap).map_err(to_py)
     }
@@ -251,9 +251,9 @@ impl ArmModel {
     }
 
     /// The dry model of the identification (docs/model.md §10): no drag, added mass or buoyancy.
-    #[pyo3(signature = (*, friction = Flag(true)))]
-    fn dry(&self, friction: Flag) -> Self {
-        let e = if friction.0 { Effects::dry() } else { Effects::dry_frictionless() };
+    #[pyo3(signature = (*, friction = true))]
+    fn dry(&self, #[pyo3(from_py_with = convert::flag)] friction: bool) -> Self {
+        let e = if friction { Effects::dry() } else { Effects::dry_frictionless() };
         ArmModel::wrap(self.model.with_effects(e))
     }
 
@@ -270,25 +270,25 @@ impl ArmModel {
 
     /// A copy with scaled parameters (domain randomisation): per-link mass/inertia factors,
     /// per-joint friction factors, and C_D, C_A factors.
-    #[pyo3(signature = (mass_scale, friction_scale, drag_scale = Real(1.0), added_mass_scale = Real(1.0)))]
-    fn scaled(&self, mass_scale: &Bound<'_, PyAny>, friction_scale: &Bound<'_, PyAny>, drag_scale: Real, added_mass_scale: Real) -> PyResult<Self> {
+    #[pyo3(signature = (mass_scale, friction_scale, drag_scale = 1.0, added_mass_scale = 1.0))]
+    fn scaled(&self, mass_scale: &Bound<'_, PyAny>, friction_scale: &Bound<'_, PyAny>, #[pyo3(from_py_with = convert::real)] drag_scale: f64, #[pyo3(from_py_with = convert::real)] added_mass_scale: f64) -> PyResult<Self> {
         let n = self.model.dof();
         let ms = vec_n(mass_scale, "mass_scale", n)?;
         let fs = vec_n(friction_scale, "friction_scale", n)?;
-        self.model.scaled(&ms, &fs, drag_scale.0, added_mass_scale.0).map(ArmModel::wrap).map_err(to_py)
+        self.model.scaled(&ms, &fs, drag_scale, added_mass_scale).map(ArmModel::wrap).map_err(to_py)
     }
 
     /// Inverse dynamics τ(q, q̇, q̈) of every effect the model has (N·m), eqs. (11)–(13),
     /// (18)–(24), (33). Temperature K in °C for the friction law. Each of q, qd, qdd is (dof,)
     /// or (N, dof); with any batched, the result is (N, dof), computed without the GIL.
-    #[pyo3(signature = (q, qd, qdd, temperature = Real(25.0)))]
+    #[pyo3(signature = (q, qd, qdd, temperature = 25.0))]
     fn inverse_dynamics<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
-        temperature: Real,
+        #[pyo3(from_py_with = convert::real)] temperature: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.model.dof();
         let t = self.temp(temperature)?;
@@ -314,14 +314,14 @@ impl ArmModel {
     /// The inverse-dynamics torque split by effect: dict of arrays "rigid_body", "rotor",
     /// "friction", "drag", "added_mass", "buoyancy" (N·m), summing to inverse_dynamics.
     /// Batched like `inverse_dynamics`: each array is then (N, dof).
-    #[pyo3(signature = (q, qd, qdd, temperature = Real(25.0)))]
+    #[pyo3(signature = (q, qd, qdd, temperature = 25.0))]
     fn torque_breakdown<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
-        temperature: Real,
+        #[pyo3(from_py_with = convert::real)] temperature: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.model.dof();
         let t = self.temp(temperature)?;
@@ -405,8 +405,8 @@ impl ArmModel {
     }
 
     /// Bias torques n(q, q̇) + τ_f = inverse_dynamics(q, q̇, 0) (N·m).
-    #[pyo3(signature = (q, qd, temperature = Real(25.0)))]
-    fn nonlinear_effects<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, temperature: Real) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    #[pyo3(signature = (q, qd, temperature = 25.0))]
+    fn nonlinear_effects<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>, #[pyo3(from_py_with = convert::real)] temperature: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.model.dof();
         let (mut bq, mut bv) = (buf(), buf());
         read_into(q, "q", n, &mut bq)?;
@@ -419,14 +419,14 @@ impl ArmModel {
     }
 
     /// Forward dynamics q̈ = M⁻¹(τ − n − τ_f) (rad/s²). Batched like `inverse_dynamics`.
-    #[pyo3(signature = (q, qd, tau, temperature = Real(25.0)))]
+    #[pyo3(signature = (q, qd, tau, temperature = 25.0))]
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        temperature: Real,
+        #[pyo3(from_py_with = convert::real)] temperature: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.model.dof();
         let t = self.temp(temperature)?;
@@ -462,8 +462,8 @@ impl ArmModel {
     }
 
     /// Friction torque of every joint at speeds `qd` (rad/s) and temperature (°C), eq. (14).
-    #[pyo3(signature = (qd, temperature = Real(25.0)))]
-    fn friction_torque<'py>(&self, py: Python<'py>, qd: &Bound<'py, PyAny>, temperature: Real) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    #[pyo3(signature = (qd, temperature = 25.0))]
+    fn friction_torque<'py>(&self, py: Python<'py>, qd: &Bound<'py, PyAny>, #[pyo3(from_py_with = convert::real)] temperature: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.model.dof();
         let mut bv = buf();
         read_into(qd, "qd", n, &mut bv)?;
@@ -561,9 +561,9 @@ impl Disturbance {
     }
     /// amplitude · sin(2π f t + phase).
     #[staticmethod]
-    #[pyo3(signature = (amplitude, frequency, phase = Real(0.0), mask = None))]
-    fn periodic(amplitude: &Bound<'_, PyAny>, frequency: Real, phase: Real, mask: Option<convert::FlagList>) -> PyResult<Self> {
-        Self::by_name(Text("periodic".into()), amplitude, mask, convert::RealList(vec![frequency.0, phase.0]))
+    #[pyo3(signature = (amplitude, frequency, phase = 0.0, mask = None))]
+    fn periodic(amplitude: &Bound<'_, PyAny>, frequency: Real, #[pyo3(from_py_with = convert::real)] phase: f64, mask: Option<convert::FlagList>) -> PyResult<Self> {
+        Self::by_name(Text("periodic".into()), amplitude, mask, convert::RealList(vec![frequency.0, phase]))
     }
     /// Every scale times `k`.
     fn scaled(&self, k: Real) -> PyResult<Self> {
@@ -740,7 +740,8 @@ impl Simulator {
 #[pymethods]
 impl Simulator {
     #[new]
-    #[pyo3(signature = (model, *, disturbance = None, temperature = None, integrator = Text("semi_implicit".into())))]
+    #[pyo3(signature = (model, *, disturbance = None, temperature = None, integrator = Text("semi_implicit".into())),
+        text_signature = "(model, *, disturbance=None, temperature=None, integrator='semi_implicit')")]
     fn new(model: Bound<'_, ArmModel>, disturbance: Option<PyRef<'_, Disturbance>>, temperature: Option<&Bound<'_, PyAny>>, integrator: Text) -> PyResult<Self> {
         let mut sim = core::Simulator::new(model.get().model.clone());
         if let Some(d) = disturbance {
@@ -756,9 +757,8 @@ impl Simulator {
     }
 
     /// Start an episode: seed the RNG stream, set (q, q̇) (default zeros), t = 0.
-    #[pyo3(signature = (seed = Seed(0), q = None, qd = None))]
-    fn reset(&mut self, seed: Seed, q: Option<&Bound<'_, PyAny>>, qd: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
-        let seed = seed.0;
+    #[pyo3(signature = (seed = 0, q = None, qd = None))]
+    fn reset(&mut self, #[pyo3(from_py_with = convert::seed)] seed: u64, q: Option<&Bound<'_, PyAny>>, qd: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
         let n = self.sim.model.dof();
         let (mut bq, mut bv) = (buf(), buf());
         if let Some(q) = q {
