@@ -489,6 +489,12 @@ fn build(spec: ArmFile, file: &str) -> Result<Model> {
                 value,
                 expected,
             },
+            Error::NonFinite { name, index, value } => Error::Config {
+                file: file.into(),
+                field: format!("{}[{index}]", rename_field(&name)),
+                value: value.to_string(),
+                expected: "a finite number".into(),
+            },
             other => other,
         })
 }

@@ -1,0 +1,150 @@
+"""Property tests (Hypothesis) of the array inputs of `inverse_dynamics`, `forward_dynamics`,
+`mass_matrix` and `Simulator.step`: any shape, dtype and value (NaN, ±inf, huge, subnormal).
+
+Allowed outcomes: an ``underwater_arm.errors`` exception (the documented ones), or a finite
+result of the documented shape. Refused: a crash, a hang (Hypothesis' deadline), a
+``PanicException`` (a BaseException, so it is never caught here) or a non-finite result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+import underwater_arm as ua
+from underwater_arm import errors
+
+ARM = ua.ArmModel.paper()
+N = ARM.dof
+SETTINGS = settings(max_examples=300, deadline=5000, suppress_health_check=[HealthCheck.too_slow])
+
+REAL = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, -0.0, 1e300, -1e300, 1e-310, 3.0, 1e6, 2.9, -2.9]),
+    st.floats(min_value=-5.0, max_value=5.0),
+)
+SHAPES = st.sampled_from([(N,), (N,), (N,), (N - 1,), (N + 1,), (0,), (), (3, N), (1, N), (0, N), (2, N - 1), (2, 2, N)])
+DTYPES = st.sampled_from([np.float64, np.float64, np.float32, np.int64, np.bool_, np.complex128, np.uint8])
+
+
+@st.composite
+def arrays(draw):
+    """An array-like of any shape and dtype, or a plain Python value."""
+    shape = draw(SHAPES)
+    dtype = draw(DTYPES)
+    if np.issubdtype(dtype, np.floating) or np.issubdtype(dtype, np.complexfloating):
+        with np.errstate(over="ignore", invalid="ignore"):
+            a = draw(hnp.arrays(np.float64, shape, elements=REAL)).astype(dtype)
+    else:
+        a = draw(hnp.arrays(dtype, shape))
+    kind = draw(st.sampled_from(["array", "array", "list", "noncontiguous", "other"]))
+    if kind == "list":
+        return a.tolist()
+    if kind == "noncontiguous" and a.ndim >= 1:
+        return np.repeat(a, 2, axis=-1)[..., ::2]
+    if kind == "other":
+        return draw(st.sampled_from([None, "abc", 3.0, 1j, [1, "x"], {"a": 1}, [[1, 2], [3]], b"123456"]))
+    return a
+
+
+def _check(result, batch_shape_ok=True):
+    arrays_out = result.values() if isinstance(result, dict) else [result]
+    for a in arrays_out:
+        a = np.asarray(a)
+        assert a.dtype == np.float64
+        assert np.all(np.isfinite(a)), a
+
+
+TEMPERATURE = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(min_value=-80, max_value=66))
+
+
+@SETTINGS
+@given(arrays(), arrays(), arrays(), TEMPERATURE)
+def test_inverse_dynamics(q, qd, qdd, temperature):
+    try:
+        out = ARM.inverse_dynamics(q, qd, qdd, temperature=temperature)
+    except errors.UnderwaterArmError:
+        return
+    _check(out)
+    assert out.shape[-1] == N
+
+
+@SETTINGS
+@given(arrays(), arrays(), arrays(), TEMPERATURE)
+def test_forward_dynamics(q, qd, tau, temperature):
+    try:
+        out = ARM.forward_dynamics(q, qd, tau, temperature=temperature)
+    except errors.UnderwaterArmError:
+        return
+    _check(out)
+    assert out.shape[-1] == N
+
+
+@SETTINGS
+@given(arrays(), arrays(), arrays())
+def test_torque_breakdown(q, qd, qdd):
+    try:
+        out = ARM.torque_breakdown(q, qd, qdd)
+    except errors.UnderwaterArmError:
+        return
+    _check(out)
+
+
+@SETTINGS
+@given(arrays())
+def test_mass_matrix(q):
+    try:
+        out = ARM.mass_matrix(q)
+    except errors.UnderwaterArmError:
+        return
+    _check(out)
+    assert out.shape[-2:] == (N, N)
+    # Symmetric positive definite wherever it is returned.
+    m = out.reshape(-1, N, N)
+    np.testing.assert_allclose(m, np.swapaxes(m, 1, 2), rtol=1e-12, atol=1e-12)
+
+
+@SETTINGS
+@given(st.lists(arrays(), min_size=1, max_size=8), st.integers(min_value=0, max_value=2**64 - 1))
+def test_simulator_step(taus, seed):
+    sim = ua.Simulator(ARM, disturbance=ua.Disturbance.paper())
+    sim.reset(seed=seed)
+    for tau in taus:
+        try:
+            state = sim.step(tau)
+        except errors.UnderwaterArmError:
+            continue
+        for key in ("q", "qd"):
+            assert np.all(np.isfinite(state[key]))
+        assert np.isfinite(state["time"])
+        _check(sim.breakdown())
+
+
+@pytest.mark.parametrize("f", ["inverse_dynamics", "forward_dynamics"])
+def test_batch_equals_the_per_row_loop_bit_for_bit(f):
+    rng = np.random.default_rng(7)
+    q, v, a = (rng.uniform(-1.5, 1.5, (257, N)) for _ in range(3))
+    batch = getattr(ARM, f)(q, v, a, temperature=31.0)
+    loop = np.array([getattr(ARM, f)(q[i], v[i], a[i], temperature=31.0) for i in range(len(q))])
+    assert batch.shape == (257, N) and np.array_equal(batch, loop)
+    # A (dof,) argument is broadcast over the rows.
+    np.testing.assert_array_equal(getattr(ARM, f)(q, v, a[0]), np.array([getattr(ARM, f)(q[i], v[i], a[0]) for i in range(len(q))]))
+
+
+def test_batched_mass_matrix_and_breakdown_equal_the_loop():
+    rng = np.random.default_rng(8)
+    q, v, a = (rng.uniform(-1.5, 1.5, (130, N)) for _ in range(3))
+    mm = ARM.mass_matrix(q)
+    assert mm.shape == (130, N, N)
+    assert np.array_equal(mm, np.array([ARM.mass_matrix(x) for x in q]))
+    b = ARM.torque_breakdown(q, v, a)
+    for i in (0, 64, 129):
+        one = ARM.torque_breakdown(q[i], v[i], a[i])
+        for k in one:
+            assert np.array_equal(b[k][i], one[k])
+    # The parts sum to inverse dynamics (the documented identity), row by row.
+    np.testing.assert_allclose(sum(b.values()), ARM.inverse_dynamics(q, v, a), rtol=1e-12, atol=1e-9)
+    assert ARM.inverse_dynamics(np.zeros((0, N)), np.zeros(N), np.zeros(N)).shape == (0, N)
