@@ -152,3 +152,26 @@ pub fn check_allocation(name: &str, value: f64, bytes: f64) -> Result<()> {
         ),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn allocation_limit_names_the_argument_and_the_limit() {
+        assert!(check_allocation("duration", 10.0, 1e6).is_ok());
+        assert!(check_allocation("duration", 10.0, MAX_ALLOCATION_BYTES).is_ok());
+        let e = check_allocation("duration", 1e12, 1.92e17).unwrap_err().to_string();
+        assert!(e.starts_with("duration = 1000000000000") && e.contains("1024 MiB") && e.contains("1.920e17"), "{e}");
+        assert!(check_allocation("rows", 1.0, f64::INFINITY).is_err());
+        assert!(check_allocation("rows", 1.0, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn non_finite_results_name_the_computation_and_index() {
+        assert!(check_result("rnea", &[1.0, 2.0]).is_ok());
+        let e = check_result("rnea", &[1.0, f64::INFINITY]).unwrap_err();
+        assert_eq!(e, Error::NonFiniteResult { what: "rnea".into(), index: 1, value: f64::INFINITY });
+        assert!(e.to_string().starts_with("rnea: result[1] is inf"));
+    }
+}

@@ -35,7 +35,9 @@ where
                     for (k, o) in chunk.chunks_mut(width).enumerate() {
                         let r = c * CHUNK + k;
                         f(model, data, r, o).map_err(|e| at_row(e, what, r))?;
-                        uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+                        if o.iter().any(|v| !v.is_finite()) {
+                            uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+                        }
                     }
                     Ok(())
                 },
@@ -55,7 +57,7 @@ fn at_row(e: Error, what: &str, r: usize) -> Error {
     }
 }
 
-/// The number of rows of a batch and a check that the temperature is valid.
+/// The number of rows of a batch (`None` if no argument is batched).
 pub fn batch_rows(args: &[(&str, &Rows)]) -> PyResult<Option<usize>> {
     crate::convert::common_rows(args)
 }
