@@ -21,7 +21,6 @@ INFO_KEYS = {
     "tau",
     "disturbance_torque",
     "friction_torque",
-    "hydrodynamic_torque",
     "reward_tracking",
     "reward_effort",
 }
@@ -179,7 +178,7 @@ def test_paper_scenario_starts_on_the_trajectory_and_tracks_to_truncation():
     np.testing.assert_allclose(obs[24:30], ref(env.unwrapped.time)[0], atol=0, rtol=0)
 
 
-def test_reward_terms_sum_to_the_reward_and_info_is_consistent():
+def test_reward_is_one_over_one_plus_the_penalty_and_info_is_consistent():
     env = gym.make("UnderwaterArm-v0")
     obs, _ = env.reset(seed=2)
     rng = np.random.default_rng(2)
@@ -187,15 +186,18 @@ def test_reward_terms_sum_to_the_reward_and_info_is_consistent():
         a = rng.uniform(-1.3, 1.3, 6)
         obs, r, te, tr, info = env.step(a)
         assert set(info) == INFO_KEYS
-        assert r == info["reward_tracking"] + info["reward_effort"]
+        assert r == 1.0 / (1.0 - info["reward_tracking"] - info["reward_effort"])
+        assert 0.0 < r <= 1.0
         e = obs[12:18]
         np.testing.assert_array_equal(info["tracking_error"], e)
         assert info["reward_tracking"] == pytest.approx(-10.0 * np.sum(e**2), rel=1e-12)
         assert info["reward_effort"] == pytest.approx(-1e-3 * np.sum(np.clip(a, -1, 1) ** 2), rel=1e-12)
+        p = 10.0 * np.sum(e**2) + 1e-3 * np.sum(np.clip(a, -1, 1) ** 2)
+        assert r == pytest.approx(1.0 / (1.0 + p), rel=1e-14)
         np.testing.assert_allclose(info["tau"], np.clip(a * TAU_MAX, -TAU_MAX, TAU_MAX), rtol=1e-15)
 
 
-def test_termination_on_joint_limits_charges_the_remaining_steps():
+def test_termination_on_joint_limits_pays_zero_and_ends_the_episode():
     model = ua.ArmModel.paper()
     env = gym.make("UnderwaterArm-v0", trajectory=ua.FourierTrajectory(np.zeros((1, 6)), np.zeros((1, 6)), np.zeros(6), 1.0))
     env.reset(seed=0)
@@ -206,8 +208,8 @@ def test_termination_on_joint_limits_charges_the_remaining_steps():
     assert te and not tr and env.unwrapped._core.joint_limit_violated
     lim = model.position_limits
     assert np.any((obs[:6] < lim[:, 0]) | (obs[:6] > lim[:, 1]))
-    expected = -10.0 * np.sum(obs[12:18] ** 2) - (10_000 - k) * 60.0
-    assert info["reward_tracking"] == pytest.approx(expected, rel=1e-12)
+    assert r == 0.0
+    assert info["reward_tracking"] == pytest.approx(-10.0 * np.sum(obs[12:18] ** 2), rel=1e-12)
     with pytest.raises(errors.StateError):
         env.unwrapped.step(np.zeros(6))
 
@@ -226,19 +228,20 @@ def test_frame_skip_and_control_period():
 
 def test_effect_toggles_reach_the_physics():
     z = np.zeros(6)
-    env = gym.make("UnderwaterArm-v0", hydrodynamics=False, buoyancy=False, friction=False, disturbance=None)
+    env = gym.make("UnderwaterArm-v0", hydrodynamics=False, buoyancy=False, friction=False, disturbance=None,
+                   hydrodynamic_info=True)
     env.reset(seed=0)
     info = env.step(z)[4]
     np.testing.assert_array_equal(info["hydrodynamic_torque"], 0.0)
     np.testing.assert_array_equal(info["friction_torque"], 0.0)
     np.testing.assert_array_equal(info["disturbance_torque"], 0.0)
-    wet = gym.make("UnderwaterArm-v0")
+    wet = gym.make("UnderwaterArm-v0", hydrodynamic_info=True)
     wet.reset(seed=0)
     info = wet.step(z)[4]
     assert np.all(np.abs(info["hydrodynamic_torque"][:3]) > 0.1)
     assert np.all(np.abs(info["friction_torque"]) > 0.1)
-    cur = gym.make("UnderwaterArm-v0", current=(0.5, 0.0, 0.0), disturbance=None)
-    still = gym.make("UnderwaterArm-v0", disturbance=None)
+    cur = gym.make("UnderwaterArm-v0", current=(0.5, 0.0, 0.0), disturbance=None, hydrodynamic_info=True)
+    still = gym.make("UnderwaterArm-v0", disturbance=None, hydrodynamic_info=True)
     cur.reset(seed=0)
     still.reset(seed=0)
     assert not np.array_equal(cur.step(z)[4]["hydrodynamic_torque"], still.step(z)[4]["hydrodynamic_torque"])

@@ -38,7 +38,8 @@ def test_make_vec_returns_the_rust_batched_env():
     obs, r, te, tr, info = venv.step(venv.action_space.sample())
     assert obs.shape == (4, 42) and r.shape == (4,) and te.dtype == bool and tr.dtype == bool
     assert info["tau"].shape == (4, 6) and info["_tau"].all()
-    np.testing.assert_array_equal(r, info["reward_tracking"] + info["reward_effort"])
+    np.testing.assert_array_equal(r, 1.0 / (1.0 - info["reward_tracking"] - info["reward_effort"]))
+    assert np.all((r > 0) & (r <= 1))
 
 
 def _singles_next_step(num_envs: int, seed: int, actions: np.ndarray, **kw):
@@ -78,7 +79,8 @@ def test_batched_equals_single_envs_bit_for_bit(threads):
             e_obs, e_r, e_te, e_tr, e_info = expected[k][i]
             assert np.array_equal(obs[i], e_obs), (k, i)
             assert r[i] == e_r and te[i] == e_te and tr[i] == e_tr
-            assert info["_tracking_error"][i] == (e_info is not None)
+            # No key at all when every env autoresets on this step (as SyncVectorEnv).
+            assert info.get("_tracking_error", np.zeros(n, bool))[i] == (e_info is not None)
             if e_info is None:
                 resets += 1
             else:
@@ -96,7 +98,7 @@ def test_thread_count_does_not_change_results():
         trace = [obs]
         for a in actions:
             o, r, te, tr, info = venv.step(a)
-            trace += [o, r, te, tr, info["hydrodynamic_torque"]]
+            trace += [o, r, te, tr, info.get("hydrodynamic_torque", np.zeros((16, 6)))]
         out.append(trace)
     assert all(np.array_equal(a, b) for a, b in zip(*out, strict=True))
 
@@ -180,13 +182,88 @@ def test_sb3_adapter_same_step_autoreset():
     assert k_ref == 1, "an episode of 30 steps ended within 70 steps"
 
 
-def test_hydrodynamic_info_can_be_switched_off():
-    venv = make_vec(2, hydrodynamic_info=False)
+def test_hydrodynamic_info_is_opt_in():
+    venv = make_vec(2)
     venv.reset(seed=0)
     info = venv.step(np.zeros((2, 6)))[4]
     assert "hydrodynamic_torque" not in info and "tau" in info
-    env = gym.make("UnderwaterArm-v0", hydrodynamic_info=False)
+    venv = make_vec(2, hydrodynamic_info=True)
+    venv.reset(seed=0)
+    info = venv.step(np.zeros((2, 6)))[4]
+    assert info["hydrodynamic_torque"].shape == (2, 6) and info["_hydrodynamic_torque"].all()
+    env = gym.make("UnderwaterArm-v0")
     env.reset(seed=0)
     assert "hydrodynamic_torque" not in env.step(np.zeros(6))[4]
-    with pytest.raises(errors.InputError):
+    with pytest.raises(errors.InvalidParameterError):
         make_vec(2, hydrodynamic_info="no")
+
+def _assert_same_info(a, b, where):
+    assert set(a) == set(b), (where, sorted(set(a) ^ set(b)))
+    for k in a:
+        if isinstance(a[k], dict):
+            _assert_same_info(a[k], b[k], (where, k))
+        elif a[k].dtype == object:
+            for x, y in zip(a[k], b[k], strict=True):
+                assert (x is None and y is None) or np.array_equal(x, y), (where, k)
+        else:
+            assert a[k].dtype == b[k].dtype and np.array_equal(a[k], b[k]), (where, k)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
+def test_autoreset_modes_match_sync_vector_env_bit_for_bit(mode):
+    n, steps = 4, 70
+    kw = dict(SCENARIO, max_episode_steps=None)
+    kw.pop("max_episode_steps")
+    # Different episode lengths: env 0..3 end at different steps (random policies, DR).
+    actions = np.random.default_rng(5).uniform(-1, 1, (steps, n, 6))
+    sync = gym.make_vec("UnderwaterArmRandom-v0", num_envs=n, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": mode}, **kw)
+    rust = gym.make_vec("UnderwaterArmRandom-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                        autoreset_mode=mode, **kw)
+    assert rust.metadata["autoreset_mode"] == sync.metadata["autoreset_mode"] == mode
+    o1, i1 = sync.reset(seed=21)
+    o2, i2 = rust.reset(seed=21)
+    assert np.array_equal(o1, o2) and i1 == i2 == {}
+    seen_final = 0
+    for k in range(steps):
+        o1, r1, t1, u1, i1 = sync.step(actions[k])
+        o2, r2, t2, u2, i2 = rust.step(actions[k])
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2), k
+        assert np.array_equal(t1, t2) and np.array_equal(u1, u2), k
+        _assert_same_info(i1, i2, k)
+        seen_final += "final_obs" in i2
+        if mode == AutoresetMode.DISABLED and (t1 | u1).any():
+            mask = t1 | u1
+            o1, i1 = sync.reset(options={"reset_mask": mask})
+            o2, i2 = rust.reset(options={"reset_mask": mask})
+            assert np.array_equal(o1, o2) and i1 == i2 == {}
+    if mode == AutoresetMode.SAME_STEP:
+        assert seen_final >= 2
+    sync.close()
+    rust.close()
+
+
+def test_disabled_autoreset_refuses_stepping_an_ended_env():
+    venv = make_vec(2, autoreset_mode="Disabled", episode_duration=0.002)
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 6)))
+    _, _, _, tr, _ = venv.step(np.zeros((2, 6)))
+    assert tr.all()
+    with pytest.raises(errors.StateError, match="env 0"):
+        venv.step(np.zeros((2, 6)))
+    with pytest.raises(errors.InvalidParameterError, match="autoreset_mode"):
+        make_vec(2, autoreset_mode="sometimes")
+
+
+def test_info_is_empty_when_every_env_autoresets_like_sync():
+    kw = dict(episode_duration=0.003)
+    sync = gym.make_vec("UnderwaterArm-v0", num_envs=3, vectorization_mode="sync", **kw)
+    rust = gym.make_vec("UnderwaterArm-v0", num_envs=3, vectorization_mode="vector_entry_point", **kw)
+    sync.reset(seed=1)
+    rust.reset(seed=1)
+    z = np.zeros((3, 6))
+    for k in range(8):
+        i1, i2 = sync.step(z)[4], rust.step(z)[4]
+        _assert_same_info(i1, i2, k)
+        if k == 3:
+            assert i1 == {} and i2 == {}, "every env resets on step 4"

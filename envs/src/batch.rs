@@ -123,6 +123,7 @@ pub struct BatchEnv {
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
     was_reset: bool,
+    autoreset: bool,
 }
 
 impl BatchEnv {
@@ -151,10 +152,16 @@ impl BatchEnv {
             .thread_name(|i| format!("uwarm-env-{i}"))
             .build()
             .map_err(|e| Error::InvalidParameter { name: "num_threads".into(), value: threads.to_string(), expected: e.to_string() })?;
-        Ok(BatchEnv { needs_reset: vec![false; num_envs], envs, pool: Arc::new(pool), threads, was_reset: false })
+        Ok(BatchEnv { needs_reset: vec![false; num_envs], envs, pool: Arc::new(pool), threads, was_reset: false, autoreset: true })
     }
 
-    /// Compute the hydrodynamic torque of the info in every env (default true).
+    /// NEXT_STEP autoreset on (default) or off. Off (Gymnasium's DISABLED mode), stepping an
+    /// env that ended is an `Error::State`: reset it first ([`BatchEnv::reset_masked`]).
+    pub fn set_autoreset(&mut self, on: bool) {
+        self.autoreset = on;
+    }
+
+    /// Compute the hydrodynamic torque of the info in every env (default false).
     pub fn set_compute_hydrodynamics(&mut self, on: bool) {
         self.envs.iter_mut().for_each(|e| e.compute_hydrodynamics = on);
     }
@@ -177,6 +184,15 @@ impl BatchEnv {
     /// The envs (read-only).
     pub fn envs(&self) -> &[Env] {
         &self.envs
+    }
+    /// Whether the batch was reset (step allowed).
+    pub fn was_reset(&self) -> bool {
+        self.was_reset
+    }
+    pub(crate) fn set_state_parts(&mut self, envs: Vec<Env>, flags: Vec<bool>, was_reset: bool) {
+        self.envs = envs;
+        self.needs_reset = flags;
+        self.was_reset = was_reset;
     }
     /// Envs that will be reset by the next step (NEXT_STEP autoreset).
     pub fn needs_reset(&self) -> &[bool] {
@@ -210,6 +226,52 @@ impl BatchEnv {
         });
         r?;
         self.needs_reset.fill(false);
+        self.was_reset = true;
+        Ok(())
+    }
+
+    /// Reset the envs with `mask[i]` set (seed `seeds[i]`, None: the next of its chain), writing
+    /// their rows of `obs` (N × obs_dim; other rows untouched) and clearing their autoreset
+    /// flags; Gymnasium's `reset(options={"reset_mask": mask})`.
+    pub fn reset_masked(&mut self, mask: &[bool], seeds: &[Option<u64>], trajectory: Option<&FourierTrajectory>, obs: &mut [f64]) -> Result<()> {
+        let (n, d) = (self.num_envs(), self.obs_dim());
+        if mask.len() != n {
+            return Err(Error::SizeMismatch { name: "reset_mask".into(), expected: n, got: mask.len() });
+        }
+        if seeds.len() != n {
+            return Err(Error::SizeMismatch { name: "seeds".into(), expected: n, got: seeds.len() });
+        }
+        check_len("obs", obs, n * d)?;
+        if !self.was_reset && !mask.iter().all(|m| *m) {
+            return Err(Error::State("reset(options={\"reset_mask\": ...}) before a full reset(): reset every env first".into()));
+        }
+        if let Some(t) = trajectory {
+            if t.dof != self.dof() {
+                return Err(Error::SizeMismatch { name: "trajectory dof".into(), expected: self.dof(), got: t.dof });
+            }
+        }
+        let envs = &mut self.envs;
+        let flags = &mut self.needs_reset;
+        let r: Result<()> = self.pool.install(|| {
+            use rayon::prelude::*;
+            envs.par_iter_mut()
+                .zip(flags.par_iter_mut())
+                .zip(obs.par_chunks_mut(d))
+                .zip(mask.par_iter().zip(seeds.par_iter()))
+                .with_min_len(LEAF)
+                .map(|(((e, f), o), (m, s))| {
+                    if *m {
+                        *f = false;
+                        e.reset(*s, trajectory, o)
+                    } else {
+                        Ok(())
+                    }
+                })
+                .collect::<Vec<_>>()
+                .into_iter()
+                .collect()
+        });
+        r?;
         self.was_reset = true;
         Ok(())
     }
@@ -253,6 +315,13 @@ impl BatchEnv {
         check_len("actions", actions, n * dof)?;
         check_finite("actions", actions)?;
         out.check(n, d, dof)?;
+        if !self.autoreset {
+            if let Some(i) = self.needs_reset.iter().position(|f| *f) {
+                return Err(Error::State(format!(
+                    "env {i} has ended (terminated or truncated) and autoreset is off: reset it (reset_mask) before stepping"
+                )));
+            }
+        }
         let envs = &mut self.envs;
         let flags = &mut self.needs_reset;
         self.pool.install(|| step_range(envs, flags, actions, out, d, dof))

@@ -191,25 +191,25 @@ impl DomainRandomization {
     }
 }
 
-/// The dense reward, r = reward_tracking + reward_effort:
-/// reward_tracking = −Σ_i w_i e_i² (e = q_d − q after the step, rad),
-/// reward_effort = −c Σ_i clip(a_i, −1, 1)² (a: the normalised action).
-/// On a termination the tracking term also pays `termination_cost` · Σ_i w_i for every step
-/// left in the episode (an arm lost 1 rad off on every joint), so that ending early never pays.
+/// The dense reward, bounded: r = 1 / (1 + p) ∈ (0, 1] with the penalty
+/// p = Σ_i w_i e_i² + c Σ_i clip(a_i, −1, 1)² (e = q_d − q after the step, rad; a: the
+/// normalised action); a terminating step (divergence, joint limits) pays r = 0 and ends the
+/// episode. Every non-terminating step pays more than 0, so ending early never beats tracking
+/// badly, for any discount. The info reports the penalty terms reward_tracking = −Σ_i w_i e_i²
+/// and reward_effort = −c Σ_i clip(a_i, −1, 1)², so r = 1 / (1 − reward_tracking −
+/// reward_effort) off termination.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RewardConfig {
     /// w_i (rad⁻²), per joint. Default 10.
     pub tracking_weight: Vec<f64>,
     /// c. Default 10⁻³.
     pub effort_weight: f64,
-    /// Squared error (rad²) charged per joint and per remaining step on termination. Default 1.
-    pub termination_cost: f64,
 }
 
 impl RewardConfig {
     /// The defaults for `dof` joints.
     pub fn default_for(dof: usize) -> Self {
-        RewardConfig { tracking_weight: vec![10.0; dof], effort_weight: 1e-3, termination_cost: 1.0 }
+        RewardConfig { tracking_weight: vec![10.0; dof], effort_weight: 1e-3 }
     }
 }
 
@@ -314,9 +314,6 @@ impl ScenarioConfig {
         let r = &self.reward;
         if r.tracking_weight.iter().any(|w| *w < 0.0) || !(r.effort_weight >= 0.0 && r.effort_weight.is_finite()) {
             return Err(bad("reward weights", format!("{:?}, {}", r.tracking_weight, r.effort_weight), "finite weights ≥ 0"));
-        }
-        if !(r.termination_cost >= 0.0 && r.termination_cost.is_finite()) {
-            return Err(bad("termination_cost", r.termination_cost.to_string(), "a finite cost ≥ 0 (rad²)"));
         }
         uwarm_core::error::check_finite("observation_noise", &self.observation_noise)?;
         if self.observation_noise.iter().any(|s| *s < 0.0) {

@@ -63,9 +63,9 @@ pub struct StepInfo {
     pub friction_torque: Vec<f64>,
     /// Drag + added mass + buoyancy torque, eqs. (18)–(24) (N·m).
     pub hydrodynamic_torque: Vec<f64>,
-    /// −Σ w_i e_i² (plus the termination cost on a termination).
+    /// The tracking penalty −Σ w_i e_i².
     pub reward_tracking: f64,
-    /// −c Σ clip(a_i, −1, 1)².
+    /// The effort penalty −c Σ clip(a_i, −1, 1)².
     pub reward_effort: f64,
     /// The step diverged (NaN, inf, |q̇| above the limit, singular mass matrix).
     pub diverged: bool,
@@ -99,7 +99,7 @@ impl StepInfo {
 /// The outcome of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepResult {
-    /// reward_tracking + reward_effort.
+    /// 1 / (1 − reward_tracking − reward_effort) ∈ (0, 1], or 0 on termination.
     pub reward: f64,
     /// Divergence or joint-limit violation.
     pub terminated: bool,
@@ -112,21 +112,23 @@ pub struct StepResult {
 pub struct Env {
     nominal: Arc<Model>,
     config: Arc<ScenarioConfig>,
-    sim: Simulator,
-    trajectory: FourierTrajectory,
-    scenario_rng: ChaCha8Rng,
-    seed_chain: ChaCha8Rng,
-    status: Status,
-    steps: usize,
-    episode_steps: usize,
-    episode_seed: u64,
+    pub(crate) sim: Simulator,
+    pub(crate) trajectory: FourierTrajectory,
+    pub(crate) scenario_rng: ChaCha8Rng,
+    pub(crate) seed_chain: ChaCha8Rng,
+    pub(crate) status: Status,
+    pub(crate) steps: usize,
+    pub(crate) episode_steps: usize,
+    pub(crate) episode_seed: u64,
     tau_max: Vec<f64>,
     tau_cmd: Vec<f64>,
     reference: [Vec<f64>; 3],
     scratch: [Vec<f64>; 2],
     noise: Vec<f64>,
     obs_dim: usize,
-    /// Compute `hydrodynamic_torque` (one more, dry, inverse-dynamics pass per simulator step).
+    /// Compute `hydrodynamic_torque` (one more, dry, inverse-dynamics pass per simulator step,
+    /// about a third of the physics step's cost). Default false: opt-in; else the info's
+    /// `hydrodynamic_torque` stays 0.
     pub compute_hydrodynamics: bool,
     /// The episode model without water and friction, and its workspace (for the hydrodynamic
     /// torque as the difference of the wet and dry inverse dynamics).
@@ -136,7 +138,7 @@ pub struct Env {
     /// The last step's info.
     pub info: StepInfo,
     /// The simulator's message if the last step diverged.
-    divergence: Option<String>,
+    pub(crate) divergence: Option<String>,
 }
 
 impl Env {
@@ -216,7 +218,7 @@ impl Env {
             scratch: [z(), z()],
             noise,
             obs_dim,
-            compute_hydrodynamics: true,
+            compute_hydrodynamics: false,
             info: StepInfo::new(n),
             divergence: None,
         })
@@ -306,6 +308,31 @@ impl Env {
         self.episode_seed = seed;
         self.scenario_rng = ChaCha8Rng::seed_from_u64(seed ^ SCENARIO_STREAM_XOR);
         // Domain randomisation first, so its draws do not depend on the trajectory source.
+        self.draw_episode_model()?;
+        match (trajectory, &self.config.trajectory) {
+            (Some(t), _) => self.trajectory = t.clone(),
+            (None, TrajectorySource::Fixed(t)) => {
+                if &self.trajectory != t {
+                    self.trajectory = t.clone();
+                }
+            }
+            (None, TrajectorySource::Random(r)) => self.trajectory = r.sample(&mut self.scenario_rng),
+        }
+        let [q, qd, qdd] = &mut self.reference;
+        self.trajectory.eval_into(0.0, q, qd, qdd);
+        self.sim.reset(seed, q, qd)?;
+        self.steps = 0;
+        self.status = Status::Running;
+        self.info.clear();
+        self.info.tracking_error.fill(0.0);
+        self.write_obs(obs, false);
+        Ok(())
+    }
+
+    /// Draw the episode's model (domain randomisation) from the scenario stream, or restore
+    /// the nominal one; sets the simulator's and the dry model.
+    pub(crate) fn draw_episode_model(&mut self) -> Result<()> {
+        let n = self.dof();
         let dr = &self.config.randomization;
         if dr.is_active() {
             let rng = &mut self.scenario_rng;
@@ -331,23 +358,6 @@ impl Env {
             self.sim.model = self.nominal.clone();
             self.dry = Arc::new(self.nominal.with_effects(Effects::dry_frictionless()));
         }
-        match (trajectory, &self.config.trajectory) {
-            (Some(t), _) => self.trajectory = t.clone(),
-            (None, TrajectorySource::Fixed(t)) => {
-                if &self.trajectory != t {
-                    self.trajectory = t.clone();
-                }
-            }
-            (None, TrajectorySource::Random(r)) => self.trajectory = r.sample(&mut self.scenario_rng),
-        }
-        let [q, qd, qdd] = &mut self.reference;
-        self.trajectory.eval_into(0.0, q, qd, qdd);
-        self.sim.reset(seed, q, qd)?;
-        self.steps = 0;
-        self.status = Status::Running;
-        self.info.clear();
-        self.info.tracking_error.fill(0.0);
-        self.write_obs(obs, false);
         Ok(())
     }
 
@@ -421,26 +431,26 @@ impl Env {
         let cfg = &self.config;
         let w = &cfg.reward.tracking_weight;
         let tracking: f64 = w.iter().zip(&self.info.tracking_error).map(|(w, e)| w * e * e).sum();
-        let mut tracking = tracking;
         let mut effort = 0.0;
         for a in action {
             let a = a.clamp(-1.0, 1.0);
             effort += a * a;
         }
+        let effort = cfg.reward.effort_weight * effort;
         let terminated = diverged || (violated && cfg.terminate_on_joint_limit);
         let truncated = !terminated && self.steps >= self.episode_steps;
-        if terminated {
-            let remaining = self.episode_steps.saturating_sub(self.steps) as f64;
-            tracking += remaining * cfg.reward.termination_cost * w.iter().sum::<f64>();
-        }
         self.info.reward_tracking = -tracking;
-        self.info.reward_effort = -cfg.reward.effort_weight * effort;
+        self.info.reward_effort = -effort;
+        // r = 1 / (1 + p): in (0, 1] for any finite penalty, 0 for an infinite one, 0 on termination.
+        // (1 + tracking) + effort, so that r = 1 / (1 − reward_tracking − reward_effort) exactly.
+        let denom = 1.0 + tracking + effort;
+        let reward = if terminated || denom.is_nan() { 0.0 } else { 1.0 / denom };
         self.info.diverged = diverged;
         self.info.joint_limit_violated = violated;
         if terminated || truncated {
             self.status = Status::Done;
         }
-        Ok(StepResult { reward: self.info.reward_tracking + self.info.reward_effort, terminated, truncated })
+        Ok(StepResult { reward, terminated, truncated })
     }
 
     /// Add the last simulator step's drag + added-mass + buoyancy torque (eqs. (18)–(24)) to

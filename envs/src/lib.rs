@@ -4,7 +4,7 @@
 //! the scenario configuration ([`ScenarioConfig`], one place for every default), the
 //! reference trajectory (fixed, eq. (29), or a seeded random Fourier distribution,
 //! [`RandomFourier`]), the observation of `uwarm_core::observation` (+ optional preview), the
-//! dense reward, termination (divergence, joint-limit violation, docs/model.md §7), observation
+//! bounded dense reward (1 / (1 + penalty) ∈ (0, 1], 0 on termination), termination (divergence, joint-limit violation, docs/model.md §7), observation
 //! noise, domain randomisation ([`DomainRandomization`]) and a batched env ([`BatchEnv`])
 //! that steps N envs in one call on a rayon pool with Gymnasium's NEXT_STEP autoreset,
 //! bit-identical to N single envs for any thread count. It is the only episode engine: the
@@ -19,7 +19,7 @@
 //! let mut obs = vec![0.0; env.obs_dim()];
 //! env.reset(Some(0), None, &mut obs).unwrap();
 //! let r = env.step(&[0.0; 6], &mut obs).unwrap();
-//! assert!(r.reward <= 0.0 && !r.terminated);
+//! assert!(r.reward > 0.0 && r.reward <= 1.0 && !r.terminated);
 //! ```
 
 #![warn(missing_docs)]
@@ -28,6 +28,7 @@ pub mod batch;
 pub mod config;
 pub mod env;
 pub mod episode;
+pub mod snapshot;
 
 pub use batch::{BatchEnv, BatchOut};
 pub use config::{DomainRandomization, PreviewConfig, RandomFourier, RewardConfig, ScenarioConfig, TrajectorySource};

@@ -85,7 +85,7 @@ fn env_step_is_the_simulator_step_with_scaled_torque() {
 }
 
 #[test]
-fn reward_terms_sum_to_the_reward_and_match_their_formula() {
+fn reward_is_one_over_one_plus_the_penalty_and_lies_in_0_1() {
     let mut env = paper_env(ScenarioConfig::paper());
     let mut obs = vec![0.0; 42];
     env.reset(Some(0), None, &mut obs).unwrap();
@@ -94,12 +94,49 @@ fn reward_terms_sum_to_the_reward_and_match_their_formula() {
         let a: Vec<f64> = acts[k * 6..(k + 1) * 6].iter().map(|x| 1.5 * x).collect();
         let r = env.step(&a, &mut obs).unwrap();
         let i = &env.info;
-        assert_eq!(r.reward, i.reward_tracking + i.reward_effort);
         let track: f64 = (0..6).map(|j| 10.0 * obs[12 + j] * obs[12 + j]).sum();
         let effort: f64 = a.iter().map(|x| x.clamp(-1.0, 1.0).powi(2)).sum::<f64>() * 1e-3;
         assert!((i.reward_tracking + track).abs() <= 1e-12 * track.max(1.0));
         assert!((i.reward_effort + effort).abs() <= 1e-15);
+        assert!((r.reward - 1.0 / (1.0 + track + effort)).abs() <= 1e-15);
+        assert_eq!(r.reward, 1.0 / (1.0 - i.reward_tracking - i.reward_effort));
+        assert!(r.reward > 0.0 && r.reward <= 1.0);
         assert_eq!(&i.tracking_error[..], &obs[12..18]);
+    }
+}
+
+#[test]
+fn crashing_early_never_beats_tracking_badly() {
+    // A random policy on an arm whose divergence speed is low terminates; the same policy with
+    // termination avoided (the speed limit out of reach) earns more, for any discount, because
+    // every step it survives pays > 0 while the terminating step pays 0.
+    let acts = actions(10_000, 6, 5);
+    let run = |limit: f64| -> (Vec<f64>, bool) {
+        let mut m = paper_model();
+        m.joints.iter_mut().for_each(|j| j.velocity_limit = limit);
+        let cfg = ScenarioConfig { max_episode_steps: Some(3000), terminate_on_joint_limit: false, ..ScenarioConfig::paper() };
+        let mut env = Env::new(Arc::new(m), cfg).unwrap();
+        let mut obs = vec![0.0; 42];
+        env.reset(Some(1), None, &mut obs).unwrap();
+        let mut rewards = vec![];
+        for a in acts.chunks(6) {
+            let a: Vec<f64> = a.iter().map(|x| 0.6 * x).collect();
+            let r = env.step(&a, &mut obs).unwrap();
+            rewards.push(r.reward);
+            if r.terminated || r.truncated {
+                return (rewards, r.terminated);
+            }
+        }
+        unreachable!()
+    };
+    let (crash, terminated) = run(0.3);
+    let (survive, t2) = run(1e3);
+    assert!(terminated && !t2 && crash.len() < survive.len(), "{} {}", crash.len(), survive.len());
+    assert_eq!(*crash.last().unwrap(), 0.0);
+    assert!(survive.iter().all(|r| *r > 0.0 && *r <= 1.0));
+    for gamma in [0.9f64, 0.99, 1.0] {
+        let ret = |r: &[f64]| r.iter().enumerate().map(|(k, x)| gamma.powi(k as i32) * x).sum::<f64>();
+        assert!(ret(&crash) < ret(&survive), "γ = {gamma}");
     }
 }
 
@@ -227,7 +264,7 @@ fn batch_equals_single_envs_for_any_thread_count_across_autoreset() {
             for i in 0..n {
                 got.push((obs[i * 42..(i + 1) * 42].to_vec(), rew[i], te[i], tr[i], hi[i]));
                 if hi[i] {
-                    assert_eq!(rew[i], rt[i] + re[i]);
+                    assert_eq!(rew[i], 1.0 / (1.0 - rt[i] - re[i]));
                 }
             }
         }
@@ -264,7 +301,7 @@ fn bad_input_and_order_errors() {
 }
 
 #[test]
-fn divergence_and_joint_limits_terminate_with_the_remaining_cost() {
+fn divergence_and_joint_limits_terminate_with_zero_reward() {
     // Divergence: a model whose divergence speed is 0.2 rad/s; full torque exceeds it fast.
     let mut m = paper_model();
     m.joints.iter_mut().for_each(|j| j.velocity_limit = 0.2);
@@ -283,9 +320,8 @@ fn divergence_and_joint_limits_terminate_with_the_remaining_cost() {
     assert!(env.info.diverged && !r.truncated);
     assert!(obs.iter().all(|v| v.is_finite()));
     let track: f64 = (0..6).map(|j| 10.0 * obs[12 + j].powi(2)).sum();
-    let remaining = (10_000 - k) as f64;
-    let expected = -(track + remaining * 60.0);
-    assert!((env.info.reward_tracking - expected).abs() < 1e-9 * expected.abs());
+    assert_eq!(r.reward, 0.0);
+    assert!((env.info.reward_tracking + track).abs() <= 1e-12 * track.max(1.0));
     assert!(matches!(env.step(&[0.0; 6], &mut obs), Err(Error::State(_))));
     // Joint limits: ±10° around the start, pushed at full torque.
     let mut m = paper_model();
@@ -450,6 +486,7 @@ fn hydrodynamic_info_equals_the_simulator_breakdown() {
         },
     ] {
         let mut env = paper_env(cfg);
+        env.compute_hydrodynamics = true;
         let mut obs = vec![0.0; 42];
         env.reset(Some(4), None, &mut obs).unwrap();
         let acts = actions(300, 6, 8);
@@ -464,5 +501,104 @@ fn hydrodynamic_info_equals_the_simulator_breakdown() {
             }
         }
         assert!(env.info.hydrodynamic_torque.iter().take(3).all(|h| h.abs() > 0.1));
+    }
+}
+
+#[test]
+fn snapshot_restores_a_running_env_bit_identically() {
+    // Random trajectories, domain randomisation, noise and an OU disturbance: every stream
+    // and every carried state is exercised; the restored copy continues exactly, across the
+    // end of the episode and into the next (seed chain).
+    let dist = uwarm_core::Disturbance {
+        components: vec![uwarm_core::DisturbanceComponent::by_name("ou", vec![5.0, 20.0, 15.0, 10.0, 8.0, 5.0], None, &[0.05]).unwrap()],
+    };
+    let cfg = ScenarioConfig {
+        randomization: DomainRandomization { mass: Some([0.8, 1.2]), current: Some([0.2, 0.2, 0.1]), ..Default::default() },
+        observation_noise: vec![1e-3],
+        episode_duration: 0.3,
+        disturbance: dist,
+        ..ScenarioConfig::paper_random()
+    };
+    let mut a = paper_env(cfg.clone());
+    let mut obs = vec![0.0; 42];
+    a.reset(Some(8), None, &mut obs).unwrap();
+    let acts = actions(900, 6, 4);
+    for x in acts[..120 * 6].chunks(6) {
+        a.step(x, &mut obs).unwrap();
+    }
+    let snap = a.snapshot();
+    let mut b = paper_env(cfg.clone());
+    b.restore(&snap).unwrap();
+    assert_eq!(b.trajectory(), a.trajectory());
+    assert_eq!(b.model().links[0].mass, a.model().links[0].mass);
+    let (mut oa, mut ob) = (obs.clone(), obs.clone());
+    for x in acts[120 * 6..].chunks(6) {
+        let ra = a.step(x, &mut oa);
+        let rb = b.step(x, &mut ob);
+        match (ra, rb) {
+            (Ok(ra), Ok(rb)) => {
+                assert_eq!(ra, rb);
+                assert_eq!(oa, ob);
+                assert_eq!(a.info, b.info);
+                if ra.terminated || ra.truncated {
+                    a.reset(None, None, &mut oa).unwrap();
+                    b.reset(None, None, &mut ob).unwrap();
+                    assert_eq!(oa, ob);
+                }
+            }
+            (ra, rb) => panic!("{ra:?} vs {rb:?}"),
+        }
+    }
+    // Another scenario shape, or corrupt bytes, are refused and leave the env unchanged.
+    let mut c = paper_env(ScenarioConfig { preview: PreviewConfig { count: 2, interval: 0.01 }, ..ScenarioConfig::paper() });
+    assert!(matches!(c.restore(&snap), Err(Error::InvalidParameter { .. })));
+    assert!(b.restore(&snap[..snap.len() - 3]).is_err());
+    assert_eq!(b.status(), Status::Running);
+}
+
+#[test]
+fn batch_snapshot_restores_every_env() {
+    let cfg = ScenarioConfig { episode_duration: 0.02, observation_noise: vec![1e-3], ..ScenarioConfig::paper_random() };
+    let model = Arc::new(paper_model());
+    let mut a = BatchEnv::new(model.clone(), cfg.clone(), 5, Some(2)).unwrap();
+    let n = 5;
+    let mut obs = vec![0.0; n * 42];
+    a.reset(&[Some(1), Some(2), Some(3), Some(4), Some(5)], None, &mut obs).unwrap();
+    let acts = actions(60, n * 6, 9);
+    let bufs = |k: usize| (vec![0.0; k * 42], vec![0.0; k], vec![false; k], vec![false; k], vec![false; k], vec![vec![0.0; k * 6]; 5], vec![0.0; k], vec![0.0; k]);
+    let step = |env: &mut BatchEnv, a: &[f64], b: &mut (Vec<f64>, Vec<f64>, Vec<bool>, Vec<bool>, Vec<bool>, Vec<Vec<f64>>, Vec<f64>, Vec<f64>)| {
+        let [e, t, d, f, h] = &mut b.5[..] else { unreachable!() };
+        env.step(
+            a,
+            BatchOut {
+                obs: &mut b.0,
+                reward: &mut b.1,
+                terminated: &mut b.2,
+                truncated: &mut b.3,
+                has_info: &mut b.4,
+                tracking_error: e,
+                tau: t,
+                disturbance_torque: d,
+                friction_torque: f,
+                hydrodynamic_torque: h,
+                reward_tracking: &mut b.6,
+                reward_effort: &mut b.7,
+            },
+        )
+        .unwrap();
+    };
+    let mut ba = bufs(n);
+    for x in acts[..25 * n * 6].chunks(n * 6) {
+        step(&mut a, x, &mut ba);
+    }
+    let mut b = BatchEnv::new(model, cfg, 5, Some(1)).unwrap();
+    b.restore(&a.snapshot()).unwrap();
+    let mut bb = bufs(n);
+    for x in acts[25 * n * 6..].chunks(n * 6) {
+        step(&mut a, x, &mut ba);
+        step(&mut b, x, &mut bb);
+        assert_eq!(ba.0, bb.0);
+        assert_eq!(ba.1, bb.1);
+        assert_eq!(ba.4, bb.4);
     }
 }

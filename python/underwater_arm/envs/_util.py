@@ -57,7 +57,7 @@ def core_kwargs(model: ArmModel, **kw: Any) -> dict[str, Any]:
     """The keyword arguments of the Rust env: everything given, ``None`` dropped (the
     scenario default), except ``disturbance`` where ``None`` means no disturbance."""
     fs = frame_skip_from(model, kw.pop("frame_skip"), kw.pop("control_period"))
-    if not isinstance(kw.get("hydrodynamic_info", True), bool):
+    if not isinstance(kw.get("hydrodynamic_info", False), bool):
         raise errors.InvalidParameterError(f"hydrodynamic_info = {kw['hydrodynamic_info']!r}: expected True or False")
     out = {k: v for k, v in kw.items() if v is not None and k != "disturbance"}
     out["disturbance"] = kw["disturbance"]
@@ -92,7 +92,7 @@ def scenario_kwargs(where: str, steps: Any = None, **scenario: Any) -> tuple[Arm
         scenario["max_episode_steps"] = steps
     full: dict[str, Any] = {k: None for k in SCENARIO_KEYWORDS}
     full["disturbance"] = "gaussian"
-    full["hydrodynamic_info"] = True
+    full["hydrodynamic_info"] = False
     full.update(scenario)
     model = resolve_model(full.pop("model"))
     return model, core_kwargs(model, **full)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -77,8 +78,8 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
       period), also enforced by ``max_episode_steps`` = 10 000 in the registration.
 
     ``info`` of every step: "tracking_error" (e, rad), "tau" (applied torque after clipping,
-    N·m), "disturbance_torque", "friction_torque", "hydrodynamic_torque" (drag + added mass +
-    buoyancy, N·m), "reward_tracking", "reward_effort". With frame_skip > 1 the torques are
+    N·m), "disturbance_torque", "friction_torque", "reward_tracking", "reward_effort", and with
+    ``hydrodynamic_info=True`` "hydrodynamic_torque" (drag + added mass + buoyancy, N·m). With frame_skip > 1 the torques are
     means over the control period.
 
     ## Arguments
@@ -112,7 +113,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
     | effort_weight | 1e-3 | c |
     | terminate_on_joint_limit | True | terminate when a joint leaves its limits |
     | max_episode_steps | None | extra cap on the episode's steps |
-    | hydrodynamic_info | True | compute info["hydrodynamic_torque"] (one more inverse-dynamics pass per simulator step, about 1–2 µs); False drops the key |
+    | hydrodynamic_info | False | also report info["hydrodynamic_torque"] (opt-in: one more inverse-dynamics pass per simulator step, about a third of the physics step's cost) |
     | width, height | 480, 480 | frame size of rgb_array rendering, pixels |
 
     ``reset(options={"trajectory": FourierTrajectory})`` replaces the reference for that episode.
@@ -148,7 +149,7 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         effort_weight: float | None = None,
         terminate_on_joint_limit: bool | None = None,
         max_episode_steps: int | None = None,
-        hydrodynamic_info: bool = True,
+        hydrodynamic_info: bool = False,
         width: int = 480,
         height: int = 480,
     ) -> None:
@@ -217,6 +218,41 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         if self.render_mode == "human":
             self.render()
         return out
+
+    # -- state capture ----------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """The running state (simulator state, RNG streams, time, temperature, trajectory,
+        episode counters; picklable): :meth:`set_state` on an env made with the same arguments
+        continues bit-identically. ``copy.deepcopy`` and ``pickle`` of a running env use it."""
+        return {
+            "core": self._core.get_state(),
+            "seeded": self._seeded,
+            "np_random": copy.deepcopy(self._np_random),
+            "np_random_seed": self._np_random_seed,
+            "last_obs": None if self._last_obs is None else np.array(self._last_obs),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_state` of an env made with the same arguments."""
+        if not isinstance(state, dict) or "core" not in state:
+            raise errors.InvalidParameterError(f"state = {type(state).__name__}: expected a dict from get_state()")
+        self._core.set_state(state["core"])
+        self._seeded = bool(state["seeded"])
+        self._np_random = copy.deepcopy(state["np_random"])
+        self._np_random_seed = state["np_random_seed"]
+        self._last_obs = None if state["last_obs"] is None else np.array(state["last_obs"])
+
+    def __getstate__(self) -> dict[str, Any]:
+        d = EzPickle.__getstate__(self)
+        d["_uwarm_state"] = self.get_state()
+        return d
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        d = dict(d)
+        st = d.pop("_uwarm_state", None)
+        EzPickle.__setstate__(self, d)
+        if st is not None:
+            self.set_state(st)
 
     @property
     def time(self) -> float:

@@ -189,6 +189,36 @@ pub struct DisturbanceState {
 }
 
 impl DisturbanceState {
+    /// The state as numbers, for snapshots of a running episode: per component its MAX_DOF
+    /// held/OU values, then its next draw time. [`DisturbanceState::from_words`] inverts it.
+    pub fn to_words(&self) -> Vec<f64> {
+        let mut w = Vec::with_capacity(self.values.len() * (MAX_DOF + 1));
+        for (v, t) in self.values.iter().zip(&self.next_draw) {
+            w.extend_from_slice(v);
+            w.push(*t);
+        }
+        w
+    }
+
+    /// The state written by [`DisturbanceState::to_words`].
+    pub fn from_words(w: &[f64]) -> Result<Self> {
+        if w.len() % (MAX_DOF + 1) != 0 {
+            return Err(Error::InvalidParameter {
+                name: "disturbance state".into(),
+                value: format!("{} numbers", w.len()),
+                expected: format!("a multiple of {}", MAX_DOF + 1),
+            });
+        }
+        let mut s = DisturbanceState { values: vec![], next_draw: vec![] };
+        for c in w.chunks(MAX_DOF + 1) {
+            let mut v = [0.0; MAX_DOF];
+            v.copy_from_slice(&c[..MAX_DOF]);
+            s.values.push(v);
+            s.next_draw.push(c[MAX_DOF]);
+        }
+        Ok(s)
+    }
+
     /// State for `d`, reset.
     pub fn new(d: &Disturbance) -> Self {
         DisturbanceState { values: vec![[0.0; MAX_DOF]; d.components.len()], next_draw: vec![0.0; d.components.len()] }

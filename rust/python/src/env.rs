@@ -267,7 +267,6 @@ struct Kwargs<'py> {
     current: Option<Bound<'py, PyAny>>,
     tracking_weight: Option<Bound<'py, PyAny>>,
     effort_weight: Option<f64>,
-    termination_cost: Option<f64>,
     observation_noise: Option<Bound<'py, PyAny>>,
     preview: Option<usize>,
     preview_interval: Option<f64>,
@@ -305,7 +304,6 @@ impl<'py> Kwargs<'py> {
             current: any_item(d, "current")?,
             tracking_weight: any_item(d, "tracking_weight")?,
             effort_weight: item(d, "effort_weight", "a weight ≥ 0")?,
-            termination_cost: item(d, "termination_cost", "a cost ≥ 0 (rad²)")?,
             observation_noise: any_item(d, "observation_noise")?,
             preview: item(d, "preview", "an integer ≥ 0 (number of future reference positions)")?,
             preview_interval: item(d, "preview_interval", "a time in seconds")?,
@@ -315,7 +313,7 @@ impl<'py> Kwargs<'py> {
     }
 }
 
-const KWARGS: [&str; 21] = [
+const KWARGS: [&str; 20] = [
     "hydrodynamic_info",
     "frame_skip",
     "episode_duration",
@@ -331,7 +329,6 @@ const KWARGS: [&str; 21] = [
     "current",
     "tracking_weight",
     "effort_weight",
-    "termination_cost",
     "observation_noise",
     "preview",
     "preview_interval",
@@ -409,9 +406,6 @@ fn build<'py>(py: Python<'py>, model: &Arc<Model>, kwargs: Option<&Bound<'py, Py
     if let Some(v) = k.effort_weight {
         c.reward.effort_weight = v;
     }
-    if let Some(v) = k.termination_cost {
-        c.reward.termination_cost = v;
-    }
     if let Some(o) = &k.observation_noise {
         c.observation_noise = match o.extract::<f64>() {
             Ok(x) => vec![x],
@@ -433,12 +427,13 @@ fn build<'py>(py: Python<'py>, model: &Arc<Model>, kwargs: Option<&Bound<'py, Py
     Ok((model.clone(), c))
 }
 
-/// `hydrodynamic_info` (default True): compute info["hydrodynamic_torque"] (one more
-/// inverse-dynamics pass per simulator step); False drops the key.
+/// `hydrodynamic_info` (default False): compute info["hydrodynamic_torque"] (one more
+/// inverse-dynamics pass per simulator step, about a third of the physics step); False (the
+/// default) leaves the key out.
 fn hydro_flag(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<bool> {
     match kwargs {
-        Some(d) => Ok(item::<bool>(d, "hydrodynamic_info", "True or False")?.unwrap_or(true)),
-        None => Ok(true),
+        Some(d) => Ok(item::<bool>(d, "hydrodynamic_info", "True or False")?.unwrap_or(false)),
+        None => Ok(false),
     }
 }
 
@@ -514,6 +509,16 @@ impl _Env {
         let obs = PyArray1::from_slice(py, &self.obs);
         let info = info_dict(py, &self.env.info, self.env.compute_hydrodynamics)?;
         (obs, r.reward, r.terminated, r.truncated, info).into_pyobject(py)
+    }
+    /// The running state as bytes (simulator state, RNG streams, time, temperature,
+    /// trajectory, episode counters, last info): `set_state` on an env built with the same
+    /// arguments continues bit-identically.
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, &self.env.snapshot())
+    }
+    /// Continue from `get_state()` bytes of an env built with the same arguments.
+    fn set_state(&mut self, state: &[u8]) -> PyResult<()> {
+        self.env.restore(state).map_err(to_py)
     }
     /// Number of joints.
     #[getter]
@@ -673,6 +678,9 @@ impl _BatchEnv {
         let batch = &mut self.batch;
         py.detach(|| batch.step(&acts, out)).map_err(to_py)?;
         let info = PyDict::new(py);
+        // Gymnasium's vector info: no key at all when no env has info this step (every env
+        // autoreset), as SyncVectorEnv returns.
+        let any_info = unsafe { has.as_slice() }.expect("contiguous").iter().any(|h| *h);
         for (k, v) in [
             ("tracking_error", e.into_any()),
             ("tau", t.into_any()),
@@ -682,7 +690,7 @@ impl _BatchEnv {
             ("reward_tracking", rt.into_any()),
             ("reward_effort", re.into_any()),
         ] {
-            if k == "hydrodynamic_torque" && !self.hydro {
+            if !any_info || (k == "hydrodynamic_torque" && !self.hydro) {
                 continue;
             }
             info.set_item(k, v)?;
@@ -690,13 +698,43 @@ impl _BatchEnv {
         }
         (obs, reward, term, trunc, info).into_pyobject(py)
     }
+    /// Reset the envs with `mask[i]` True (seeds: one int or None per env), writing their rows
+    /// of `obs` (N × obs_dim float64, C-contiguous) in place; the others are untouched.
+    fn reset_masked(&mut self, py: Python<'_>, mask: Vec<bool>, seeds: &Bound<'_, PyAny>, obs: &Bound<'_, PyAny>, trajectory: Option<PyRef<'_, FourierTrajectory>>) -> PyResult<()> {
+        let obs = obs_arg(obs, self.batch.num_envs(), self.batch.obs_dim())?;
+        let seeds: Vec<Option<u64>> = seeds
+            .try_iter()
+            .map_err(|_| invalid("seed", short_repr(seeds), "a list of one seed (or None) per env"))?
+            .enumerate()
+            .map(|(i, x)| opt_seed_arg(Some(&x?), &format!("seed[{i}]")))
+            .collect::<PyResult<_>>()?;
+        let mut rw = obs.try_readwrite().map_err(|e| invalid("obs", e.to_string(), "a writeable float64 array"))?;
+        let o = rw.as_slice_mut().map_err(|_| invalid("obs", "a non-contiguous array".into(), "a C-contiguous (N, obs_dim) float64 array"))?;
+        let t = trajectory.as_ref().map(|t| t.inner.clone());
+        let batch = &mut self.batch;
+        py.detach(|| batch.reset_masked(&mask, &seeds, t.as_ref(), o)).map_err(to_py)
+    }
+    /// NEXT_STEP autoreset on (default) or off (Gymnasium's DISABLED mode: stepping an env
+    /// that ended raises StateError).
+    fn set_autoreset(&mut self, on: bool) {
+        self.batch.set_autoreset(on);
+    }
     /// Reset now every env that ended on the last step, writing its row of `obs` (N × obs_dim,
     /// float64, C-contiguous) in place (SB3's same-step autoreset).
-    fn reset_done(&mut self, py: Python<'_>, obs: &Bound<'_, PyArray2<f64>>) -> PyResult<()> {
+    fn reset_done(&mut self, py: Python<'_>, obs: &Bound<'_, PyAny>) -> PyResult<()> {
+        let obs = obs_arg(obs, self.batch.num_envs(), self.batch.obs_dim())?;
         let mut rw = obs.try_readwrite().map_err(|e| invalid("obs", e.to_string(), "a writeable float64 array"))?;
         let o = rw.as_slice_mut().map_err(|_| invalid("obs", "a non-contiguous array".into(), "a C-contiguous (N, obs_dim) float64 array"))?;
         let batch = &mut self.batch;
         py.detach(|| batch.reset_done(o)).map_err(to_py)
+    }
+    /// Every env's running state and the autoreset flags as bytes (see `_Env.get_state`).
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, &self.batch.snapshot())
+    }
+    /// Continue from `get_state()` bytes of a batch built with the same arguments.
+    fn set_state(&mut self, state: &[u8]) -> PyResult<()> {
+        self.batch.restore(state).map_err(to_py)
     }
     /// Number of envs.
     #[getter]
@@ -750,6 +788,21 @@ impl _BatchEnv {
         let e = envs.get(i).ok_or_else(|| invalid("index", i.to_string(), &format!("an env index below {}", envs.len())))?;
         Ok(FourierTrajectory { inner: e.trajectory().clone() })
     }
+}
+
+/// The `obs` buffer of `reset_done`/`reset_masked`: a writeable C-contiguous float64 numpy
+/// array of shape (n, d), with a message saying so for anything else.
+fn obs_arg<'py>(obj: &Bound<'py, PyAny>, n: usize, d: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let expected = format!("a writeable C-contiguous float64 numpy array of shape ({n}, {d})");
+    let got = match obj.cast::<numpy::PyUntypedArray>() {
+        Ok(a) => format!("an array of dtype {} and shape {:?}", a.dtype(), a.shape()),
+        Err(_) => short_repr(obj),
+    };
+    let a = obj.cast::<PyArray2<f64>>().map_err(|_| invalid("obs", got.clone(), &expected))?;
+    if a.shape() != [n, d] || !a.is_c_contiguous() {
+        return Err(invalid("obs", got, &expected));
+    }
+    Ok(a.clone())
 }
 
 fn batch_actions(obj: &Bound<'_, PyAny>, n: usize, dof: usize) -> PyResult<Vec<f64>> {
