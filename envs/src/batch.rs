@@ -112,6 +112,54 @@ impl<'a> BatchOut<'a> {
     }
 }
 
+/// Heap bytes of one env of the paper arm (6 joints), measured (about 19 kB), with a margin;
+/// the per-joint matrices make it grow with dof².
+const BYTES_PER_ENV_6DOF: u64 = 24 * 1024;
+
+/// The memory `num_envs` envs of `dof` joints need (bytes, an upper estimate).
+pub fn estimated_bytes(num_envs: usize, dof: usize) -> u64 {
+    let k = ((dof.max(6) * dof.max(6)) as u64).div_ceil(36);
+    (num_envs as u64).saturating_mul(BYTES_PER_ENV_6DOF * k)
+}
+
+/// The memory this process may still allocate (bytes): the smaller of the system's
+/// available memory (/proc/meminfo MemAvailable) and the cgroup's limit minus its usage;
+/// None where neither is known.
+pub fn available_memory() -> Option<u64> {
+    let mem = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()).map(|kb| kb * 1024)
+    });
+    let read = |p: &str| std::fs::read_to_string(p).ok().and_then(|t| t.trim().parse::<u64>().ok());
+    let cg = match (read("/sys/fs/cgroup/memory.max"), read("/sys/fs/cgroup/memory.current")) {
+        (Some(max), Some(cur)) => Some(max.saturating_sub(cur)),
+        _ => None,
+    };
+    match (mem, cg) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// Refuse a request of `need` bytes (for `value` of the argument `name`) above `available`.
+pub fn check_memory(name: &str, value: usize, need: u64, available: Option<u64>) -> Result<()> {
+    if let Some(avail) = available {
+        if need > avail {
+            let gb = |b: u64| b as f64 / 1e9;
+            return Err(Error::InvalidParameter {
+                name: name.into(),
+                value: value.to_string(),
+                expected: format!(
+                    "at most the memory available: {value} needs about {:.1} GB, {:.1} GB are available (limit about {} here)",
+                    gb(need),
+                    gb(avail),
+                    (value as u128 * avail as u128 / need.max(1) as u128)
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Envs per leaf of the work split (small enough to balance, large enough to amortise).
 const LEAF: usize = 4;
 
@@ -144,6 +192,8 @@ impl BatchEnv {
                 expected: "1 to 1024 threads, or None for one per core".into(),
             });
         }
+        let need = estimated_bytes(num_envs, model.dof());
+        check_memory("num_envs", num_envs, need, available_memory())?;
         let first = Env::new(model, config)?;
         let envs = vec![first; num_envs];
         let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
@@ -324,18 +374,23 @@ impl BatchEnv {
         }
         let envs = &mut self.envs;
         let flags = &mut self.needs_reset;
-        self.pool.install(|| step_range(envs, flags, actions, out, d, dof))
+        if self.threads == 1 {
+            // On the calling thread: no job is injected into the pool (whose queue allocates a
+            // block every 63 jobs), so a step allocates nothing.
+            return step_range(envs, flags, actions, out, d, dof, false);
+        }
+        self.pool.install(|| step_range(envs, flags, actions, out, d, dof, true))
     }
 }
 
-fn step_range(envs: &mut [Env], flags: &mut [bool], actions: &[f64], out: BatchOut<'_>, d: usize, dof: usize) -> Result<()> {
-    if envs.len() > LEAF {
+fn step_range(envs: &mut [Env], flags: &mut [bool], actions: &[f64], out: BatchOut<'_>, d: usize, dof: usize, parallel: bool) -> Result<()> {
+    if parallel && envs.len() > LEAF {
         let mid = envs.len() / 2;
         let (e1, e2) = envs.split_at_mut(mid);
         let (f1, f2) = flags.split_at_mut(mid);
         let (a1, a2) = actions.split_at(mid * dof);
         let (o1, o2) = out.split_at(mid, d, dof);
-        let (r1, r2) = rayon::join(|| step_range(e1, f1, a1, o1, d, dof), || step_range(e2, f2, a2, o2, d, dof));
+        let (r1, r2) = rayon::join(|| step_range(e1, f1, a1, o1, d, dof, true), || step_range(e2, f2, a2, o2, d, dof, true));
         return r1.and(r2);
     }
     for (k, env) in envs.iter_mut().enumerate() {

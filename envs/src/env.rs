@@ -21,6 +21,9 @@ use uwarm_core::{Effects, Error, FourierTrajectory, Model, Result, Simulator};
 /// XOR applied to an episode seed to seed its scenario stream (random trajectory, domain
 /// randomisation, observation noise); the physics stream is seeded with the seed itself.
 pub const SCENARIO_STREAM_XOR: u64 = 0x9E37_79B9_7F4A_7C15;
+/// The longest episode (control periods): 10⁹, 11.6 days at 1 kHz.
+pub const MAX_EPISODE_STEPS: usize = 1_000_000_000;
+
 /// XOR applied to an explicit seed to seed the chain of later episodes' seeds.
 pub const SEED_CHAIN_XOR: u64 = 0xD1B5_4A32_D192_ED03;
 
@@ -185,11 +188,18 @@ impl Env {
         let noise = if noise.iter().all(|s| *s == 0.0) { vec![] } else { noise };
         let period = nominal.dt * config.frame_skip as f64;
         let from_duration = (config.episode_duration / period).round();
-        if !(1.0..1e12).contains(&from_duration) {
+        if !(from_duration >= 1.0) {
             return Err(Error::InvalidParameter {
                 name: "episode_duration".into(),
                 value: config.episode_duration.to_string(),
                 expected: format!("at least one control period ({period} s)"),
+            });
+        }
+        if from_duration > MAX_EPISODE_STEPS as f64 {
+            return Err(Error::InvalidParameter {
+                name: "episode_duration".into(),
+                value: format!("{} s ({from_duration:e} control periods)", config.episode_duration),
+                expected: format!("at most {MAX_EPISODE_STEPS:e} control periods of {period} s ({} s)", MAX_EPISODE_STEPS as f64 * period),
             });
         }
         let episode_steps = config.max_episode_steps.map_or(from_duration as usize, |m| m.min(from_duration as usize));

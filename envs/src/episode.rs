@@ -146,7 +146,8 @@ fn check_fit(ctrl: &dyn Controller, env: &Env) -> Result<()> {
 pub fn run_episode(ctrl: &mut dyn Controller, env: &mut Env, seed: u64) -> Result<Episode> {
     check_fit(ctrl, env)?;
     let n = env.dof();
-    let cap = env.episode_steps();
+    // Reserve at most 2²⁰ steps up front (the records grow beyond, for long episodes).
+    let cap = env.episode_steps().min(1 << 20);
     let mut obs = vec![0.0; env.obs_dim()];
     env.reset(Some(seed), None, &mut obs)?;
     ctrl.reset();

@@ -602,3 +602,25 @@ fn batch_snapshot_restores_every_env() {
         assert_eq!(ba.4, bb.4);
     }
 }
+
+#[test]
+fn batch_memory_is_checked_before_allocating() {
+    // 10⁶ paper envs need about 24 GB: refused with 8 GB available, naming num_envs.
+    let need = batch::estimated_bytes(1_000_000, 6);
+    assert!(need > 19_000_000_000 && need < 30_000_000_000);
+    match batch::check_memory("num_envs", 1_000_000, need, Some(8_000_000_000)) {
+        Err(Error::InvalidParameter { name, expected, .. }) => {
+            assert_eq!(name, "num_envs");
+            assert!(expected.contains("8.0 GB are available"), "{expected}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(batch::check_memory("num_envs", 1000, batch::estimated_bytes(1000, 6), Some(8_000_000_000)).is_ok());
+    assert!(batch::available_memory().is_some_and(|m| m > 0), "Linux reports the available memory");
+    // An episode of 10¹² steps is refused with a message about its length.
+    let cfg = ScenarioConfig { episode_duration: 1e9, ..ScenarioConfig::paper() };
+    match Env::new(Arc::new(paper_model()), cfg) {
+        Err(Error::InvalidParameter { name, expected, .. }) => assert!(name == "episode_duration" && expected.contains("at most"), "{expected}"),
+        other => panic!("{other:?}"),
+    }
+}

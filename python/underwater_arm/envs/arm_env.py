@@ -195,6 +195,8 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if isinstance(seed, np.integer):
             seed = int(seed)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
+            raise errors.InvalidParameterError(f"seed = {seed!r}: expected an integer from 0 to 2**64 - 1, or None")
         super().reset(seed=seed)
         trajectory = reset_trajectory(options)
         if seed is None and not self._seeded:

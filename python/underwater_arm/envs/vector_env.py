@@ -81,8 +81,9 @@ class UnderwaterArmVectorEnv(VectorEnv):
             raise errors.InvalidParameterError(
                 f"render_mode = {render_mode!r}: the batched env does not render; use a single env"
             )
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise errors.InvalidParameterError(f"num_envs = {num_envs!r}: expected an integer ≥ 1")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 2**20:
+            raise errors.InvalidParameterError(f"num_envs = {num_envs!r}: expected an integer from 1 to 2**20 environments")
+        num_envs = int(num_envs)
         if num_threads is not None and (isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1):
             raise errors.InvalidParameterError(f"num_threads = {num_threads!r}: expected an integer ≥ 1 or None")
         try:
@@ -150,8 +151,8 @@ class UnderwaterArmVectorEnv(VectorEnv):
         if isinstance(seed, np.integer):
             seed = int(seed)
         for s in seed if isinstance(seed, (list, tuple)) else [seed]:
-            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0):
-                raise errors.InvalidParameterError(f"seed = {s!r}: expected a non-negative integer or None")
+            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= s < 2**64):
+                raise errors.InvalidParameterError(f"seed = {s!r}: expected an integer from 0 to 2**64 - 1, or None")
         if isinstance(seed, (list, tuple)):
             if len(seed) != self.num_envs:
                 raise errors.ShapeError(f"seed: expected {self.num_envs} seeds, got {len(seed)}")

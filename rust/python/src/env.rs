@@ -201,7 +201,26 @@ fn trajectory_arg(obj: &Bound<'_, PyAny>) -> PyResult<TrajectorySource> {
 /// The disturbance from a kind name (or a `Disturbance`), a scale and the kind's parameters.
 /// For a name, the base scale per joint is the paper's σ on a 6-joint arm, 4 % of τ_max on
 /// others; a float `scale` multiplies it, an array replaces it (N·m).
+/// The largest disturbance scale accepted per joint (N·m): far beyond any actuator (the
+/// paper arm's τ_max ≤ 500 N·m), small enough that no product in the dynamics overflows.
+const MAX_DISTURBANCE_SCALE: f64 = 1e6;
+
+fn check_scale(sigma: &[f64]) -> PyResult<()> {
+    if let Some(s) = sigma.iter().find(|s| !(s.is_finite() && **s <= MAX_DISTURBANCE_SCALE)) {
+        return Err(invalid("disturbance_scale", format!("{s} N·m"), "a disturbance scale of at most 1e6 N·m per joint"));
+    }
+    Ok(())
+}
+
 fn disturbance_arg(model: &Model, kind: &Bound<'_, PyAny>, scale: Option<&Bound<'_, PyAny>>, params: Option<Vec<f64>>) -> PyResult<core::Disturbance> {
+    let d = disturbance_arg_unchecked(model, kind, scale, params)?;
+    for c in &d.components {
+        check_scale(&c.scale)?;
+    }
+    Ok(d)
+}
+
+fn disturbance_arg_unchecked(model: &Model, kind: &Bound<'_, PyAny>, scale: Option<&Bound<'_, PyAny>>, params: Option<Vec<f64>>) -> PyResult<core::Disturbance> {
     let n = model.dof();
     if let Ok(d) = kind.cast::<Disturbance>() {
         let mut d = d.get().inner.clone();
@@ -618,7 +637,18 @@ pub struct _BatchEnv {
 impl _BatchEnv {
     #[new]
     #[pyo3(signature = (model, num_envs, num_threads = None, **kwargs))]
-    fn new(model: &Bound<'_, ArmModel>, num_envs: usize, num_threads: Option<usize>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(model: &Bound<'_, ArmModel>, num_envs: &Bound<'_, PyAny>, num_threads: Option<&Bound<'_, PyAny>>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let count = |o: &Bound<'_, PyAny>, name: &str, expected: &str| -> PyResult<usize> {
+            if o.is_instance_of::<pyo3::types::PyBool>() || !o.is_instance_of::<pyo3::types::PyInt>() && !o.hasattr("__index__")? {
+                return Err(invalid(name, short_repr(o), expected));
+            }
+            o.extract::<usize>().map_err(|_| invalid(name, short_repr(o), expected))
+        };
+        let num_envs = count(num_envs, "num_envs", "an integer from 1 to 2²⁰ environments")?;
+        let num_threads = match num_threads {
+            Some(t) if !t.is_none() => Some(count(t, "num_threads", "an integer from 1 to 1024 threads, or None")?),
+            _ => None,
+        };
         let (m, c) = build(model.py(), &model.get().model, kwargs)?;
         let mut batch = BatchEnv::new(m, c, num_envs, num_threads).map_err(to_py)?;
         let hydro = hydro_flag(kwargs)?;
@@ -727,6 +757,44 @@ impl _BatchEnv {
         let o = rw.as_slice_mut().map_err(|_| invalid("obs", "a non-contiguous array".into(), "a C-contiguous (N, obs_dim) float64 array"))?;
         let batch = &mut self.batch;
         py.detach(|| batch.reset_done(o)).map_err(to_py)
+    }
+    /// Benchmark helper: `steps` batched steps with the same actions (N × dof) entirely in Rust
+    /// (GIL released, no Python object per step, autoresets included); returns the wall time in
+    /// seconds. Used by benchmarks/bench_env.py to split the cost of a
+    /// step between the engine and the Python boundary.
+    fn bench_steps(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>, steps: usize) -> PyResult<f64> {
+        let (n, d, dof) = (self.batch.num_envs(), self.batch.obs_dim(), self.batch.dof());
+        let acts = batch_actions(actions, n, dof)?;
+        let mut obs = vec![0.0; n * d];
+        let (mut rew, mut te, mut tr, mut hi) = (vec![0.0; n], vec![false; n], vec![false; n], vec![false; n]);
+        let mut m = vec![vec![0.0; n * dof]; 5];
+        let (mut rt, mut re) = (vec![0.0; n], vec![0.0; n]);
+        let batch = &mut self.batch;
+        py.detach(|| {
+            let t = std::time::Instant::now();
+            for _ in 0..steps {
+                let [e, tq, dt, f, h] = &mut m[..] else { unreachable!() };
+                batch.step(
+                    &acts,
+                    BatchOut {
+                        obs: &mut obs,
+                        reward: &mut rew,
+                        terminated: &mut te,
+                        truncated: &mut tr,
+                        has_info: &mut hi,
+                        tracking_error: e,
+                        tau: tq,
+                        disturbance_torque: dt,
+                        friction_torque: f,
+                        hydrodynamic_torque: h,
+                        reward_tracking: &mut rt,
+                        reward_effort: &mut re,
+                    },
+                )?;
+            }
+            Ok(t.elapsed().as_secs_f64())
+        })
+        .map_err(to_py)
     }
     /// Every env's running state and the autoreset flags as bytes (see `_Env.get_state`).
     fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {

@@ -1,0 +1,111 @@
+//! An env step allocates nothing on the heap: a counting global allocator watches
+//! `Env::step` (every scenario option that runs per step: random trajectory, domain
+//! randomisation, observation noise, preview, frame_skip, hydrodynamic info) and
+//! `BatchEnv::step` on one and two threads, after a warm-up step, between resets.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use uwarm_envs::*;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn full_config() -> ScenarioConfig {
+    ScenarioConfig {
+        randomization: DomainRandomization { mass: Some([0.9, 1.1]), current: Some([0.1, 0.1, 0.1]), ..Default::default() },
+        observation_noise: vec![1e-4],
+        preview: PreviewConfig { count: 3, interval: 0.01 },
+        frame_skip: 2,
+        ..ScenarioConfig::paper_random()
+    }
+}
+
+// One test function: the counter is global, and tests run in parallel threads.
+#[test]
+fn env_and_batch_steps_do_not_allocate() {
+    env_step_does_not_allocate();
+    batch_step_does_not_allocate();
+}
+
+fn env_step_does_not_allocate() {
+    for (cfg, hydro) in [(ScenarioConfig::paper(), false), (ScenarioConfig::paper(), true), (full_config(), true)] {
+        let mut env = Env::new(Arc::new(uwarm_core::paper_model()), cfg).unwrap();
+        env.compute_hydrodynamics = hydro;
+        let mut obs = vec![0.0; env.obs_dim()];
+        env.reset(Some(3), None, &mut obs).unwrap();
+        let a = [0.1, -0.2, 0.05, 0.0, 0.3, -0.1];
+        env.step(&a, &mut obs).unwrap(); // warm-up
+        let before = ALLOCS.load(Ordering::SeqCst);
+        for _ in 0..500 {
+            env.step(&a, &mut obs).unwrap();
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "{} heap allocations in 500 env steps", after - before);
+    }
+}
+
+fn batch_step_does_not_allocate() {
+    for threads in [1, 2] {
+        let n = 16;
+        let mut b = BatchEnv::new(Arc::new(uwarm_core::paper_model()), full_config(), n, Some(threads)).unwrap();
+        let (d, dof) = (b.obs_dim(), b.dof());
+        let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
+        let mut obs = vec![0.0; n * d];
+        b.reset(&seeds, None, &mut obs).unwrap();
+        let (mut rew, mut te, mut tr, mut hi) = (vec![0.0; n], vec![false; n], vec![false; n], vec![false; n]);
+        let mut m = vec![vec![0.0; n * dof]; 5];
+        let (mut rt, mut re) = (vec![0.0; n], vec![0.0; n]);
+        let acts = vec![0.05; n * dof];
+        let mut step = |b: &mut BatchEnv| {
+            let [e, t, dt, f, h] = &mut m[..] else { unreachable!() };
+            b.step(
+                &acts,
+                BatchOut {
+                    obs: &mut obs,
+                    reward: &mut rew,
+                    terminated: &mut te,
+                    truncated: &mut tr,
+                    has_info: &mut hi,
+                    tracking_error: e,
+                    tau: t,
+                    disturbance_torque: dt,
+                    friction_torque: f,
+                    hydrodynamic_torque: h,
+                    reward_tracking: &mut rt,
+                    reward_effort: &mut re,
+                },
+            )
+            .unwrap();
+        };
+        for _ in 0..5 {
+            step(&mut b); // warm-up: the pool's threads start and park
+        }
+        let before = ALLOCS.load(Ordering::SeqCst);
+        for _ in 0..200 {
+            step(&mut b);
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        // One thread: nothing. Two: the only allocations are rayon's job queue, one block per
+        // 63 jobs injected into the pool (one job per batch step), not per env.
+        let bound = if threads == 1 { 0 } else { 200 / 63 + 1 };
+        assert!(after - before <= bound, "{} heap allocations in 200 batch steps of {n} envs on {threads} threads", after - before);
+    }
+}
