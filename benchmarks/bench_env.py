@@ -2,9 +2,11 @@
 Pre-generated actions for every env; best of ``--repeats`` timings.
 
 - single: ``gymnasium.make("UnderwaterArm-v0")`` vs ``gymnasium.make("Reacher-v5")`` steps/s
-  (target ≥ 3×);
-- batched: env-steps/s of the Rust-batched VectorEnv at N = 256 on all cores vs a
-  ``SyncVectorEnv`` of 8 Reacher-v5 (target ≥ 35×);
+  (target ≥ 10×);
+- batched: env-steps/s of the Rust-batched VectorEnv at N = 256 on all cores, default info, vs
+  a ``SyncVectorEnv`` of 8 Reacher-v5 (target ≥ 50×);
+- the CPU time per env-step of the batch split into physics, observation/reward, the opt-in
+  hydrodynamic info and the Python boundary (:func:`cpu_split`); the load average before;
 - thread scaling of the batch from 1 to 2 threads (target ≥ 1.8×).
 
 Usage: ``python benchmarks/bench_env.py [--steps 20000] [--out benchmarks/results]``. Prints a
@@ -74,6 +76,66 @@ def vector_steps_per_s(venv, steps: int, repeats: int, cpu: list | None = None) 
     return steps * shape[0] / best
 
 
+def cpu_split(num_envs: int, steps: int, repeats: int = 3) -> dict[str, float]:
+    """CPU time per env-step (µs) of the batch on one thread, split by differences:
+
+    - physics: ``Simulator.rollout`` of the paper scenario (the simulator step alone);
+    - observation/reward: the batch stepped in Rust (``bench_steps``, no Python) minus physics;
+    - info: the same with ``hydrodynamic_info=True`` minus without (the default info is copied
+      inside the Rust step and counted above);
+    - python_boundary: ``step()`` from Python (obs, reward, flags and the info dict as numpy
+      arrays) minus the Rust-only step.
+    """
+    import underwater_arm as ua
+
+    n_phys = steps * num_envs
+    sim = ua.Simulator(ua.ArmModel.paper(), disturbance=ua.Disturbance.paper(),
+                       temperature=ua.TemperatureSchedule.linear(15.0, 35.0, 10.0))
+    q0, v0, _ = ua.FourierTrajectory.paper_tracking()(0.0)
+    sim.reset(0, q0, v0)
+    taus = np.random.default_rng(0).uniform(-30, 30, (min(n_phys, 200_000), 6))
+    def phys_once() -> float:
+        sim.reset(0, q0, v0)
+        c = time.process_time()
+        sim.rollout(taus)
+        return (time.process_time() - c) / len(taus)
+
+    physics = _best(phys_once, repeats)
+    actions = np.random.default_rng(0).uniform(-0.05, 0.05, (num_envs, 6))
+
+    def rust_only(**kw) -> float:
+        venv = batch(num_envs, 1, **kw)
+        venv.reset(seed=0)
+        venv._core.bench_steps(actions, 5)
+
+        def once() -> float:
+            c = time.process_time()
+            venv._core.bench_steps(actions, steps)
+            return (time.process_time() - c) / (steps * num_envs)
+
+        return _best(once, repeats)
+
+    rust = rust_only()
+    rust_hydro = rust_only(hydrodynamic_info=True)
+    venv = batch(num_envs, 1)
+    venv.reset(seed=0)
+
+    def py_once() -> float:
+        c = time.process_time()
+        for _ in range(steps):
+            venv.step(actions)
+        return (time.process_time() - c) / (steps * num_envs)
+
+    python = _best(py_once, repeats)
+    return {
+        "physics": physics * 1e6,
+        "observation_reward": (rust - physics) * 1e6,
+        "info_hydrodynamic_opt_in": (rust_hydro - rust) * 1e6,
+        "python_boundary": (python - rust) * 1e6,
+        "total_default": python * 1e6,
+    }
+
+
 def batch(num_envs: int, threads: int | None, **kw):
     return gym.make_vec("UnderwaterArm-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", num_threads=threads, **kw)
 
@@ -97,14 +159,17 @@ def main() -> None:
 
     cores = os.cpu_count() or 1
     load_before = os.getloadavg()
+    print(f"Load average before the run (1, 5, 15 min): {load_before[0]:.2f}, {load_before[1]:.2f}, {load_before[2]:.2f}"
+          + ("" if load_before[0] < 0.5 else "  (not idle: the figures are not comparable; the targets need < 0.5)"))
+    split = cpu_split(args.num_envs, args.vector_steps, args.repeats)
     r = {}
     r["single_underwater_arm"] = single_steps_per_s("UnderwaterArm-v0", args.steps, args.repeats)
     r["single_reacher_v5"] = single_steps_per_s("Reacher-v5", args.steps, args.repeats)
     sync = gym.make_vec("Reacher-v5", num_envs=8, vectorization_mode="sync")
     r["sync_vector_8_reacher_v5"] = vector_steps_per_s(sync, max(args.vector_steps, 200), args.repeats)
     r["batched_all_cores"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
-    r["batched_all_cores_no_hydrodynamic_info"] = vector_steps_per_s(
-        batch(args.num_envs, None, hydrodynamic_info=False), args.vector_steps, args.repeats)
+    r["batched_all_cores_hydrodynamic_info"] = vector_steps_per_s(
+        batch(args.num_envs, None, hydrodynamic_info=True), args.vector_steps, args.repeats)
     cpu: list[float] = []
     r["batched_1_thread"] = vector_steps_per_s(batch(args.num_envs, 1), args.vector_steps, args.repeats, cpu)
     r["batched_2_threads"] = vector_steps_per_s(batch(args.num_envs, 2), args.vector_steps, args.repeats, cpu)
@@ -114,10 +179,10 @@ def main() -> None:
     cpu_scaling = 2.0 * cpu[0] / cpu[1]
 
     ratios = {
-        "single_vs_reacher": (r["single_underwater_arm"] / r["single_reacher_v5"], 3.0),
-        "batched_vs_sync8_reacher": (r["batched_all_cores"] / r["sync_vector_8_reacher_v5"], 35.0),
-        "batched_no_hydrodynamic_info_vs_sync8_reacher": (
-            r["batched_all_cores_no_hydrodynamic_info"] / r["sync_vector_8_reacher_v5"], 35.0),
+        "single_vs_reacher": (r["single_underwater_arm"] / r["single_reacher_v5"], 10.0),
+        "batched_vs_sync8_reacher": (r["batched_all_cores"] / r["sync_vector_8_reacher_v5"], 50.0),
+        "batched_hydrodynamic_info_vs_sync8_reacher": (
+            r["batched_all_cores_hydrodynamic_info"] / r["sync_vector_8_reacher_v5"], 50.0),
         "thread_scaling_1_to_2": (r["batched_2_threads"] / r["batched_1_thread"], 1.8),
     }
     result = {
@@ -127,6 +192,7 @@ def main() -> None:
         "load_average_before_after": [load_before, os.getloadavg()],
         "cpu_us_per_env_step_1_and_2_threads": [c * 1e6 for c in cpu],
         "thread_scaling_cpu_time_estimate": cpu_scaling,
+        "cpu_us_per_env_step_split_1_thread": split,
         "steps_per_s": r,
         "ratios": {k: {"value": v, "target": t, "met": v >= t} for k, (v, t) in ratios.items()},
     }
@@ -145,6 +211,9 @@ def main() -> None:
         f"CPU time per env-step, 1 / 2 threads: {cpu[0] * 1e6:.2f} / {cpu[1] * 1e6:.2f} µs; "
         f"thread scaling estimated from CPU time (idle machine): {cpu_scaling:.2f}×",
     ]
+    lines += ["", f"CPU time per env-step of the batch (N = {args.num_envs}, 1 thread, default info), split (µs):", "",
+              "| part | µs |", "|---|---:|"]
+    lines += [f"| {k} | {v:.3f} |" for k, v in split.items()]
     md = "\n".join(lines) + "\n"
     print(md)
     _write_atomic(args.out / "bench_env.json", json.dumps(result, indent=2) + "\n")

@@ -730,6 +730,7 @@ impl _BatchEnv {
     }
     /// Reset the envs with `mask[i]` True (seeds: one int or None per env), writing their rows
     /// of `obs` (N × obs_dim float64, C-contiguous) in place; the others are untouched.
+    #[pyo3(signature = (mask, seeds, obs, trajectory = None))]
     fn reset_masked(&mut self, py: Python<'_>, mask: Vec<bool>, seeds: &Bound<'_, PyAny>, obs: &Bound<'_, PyAny>, trajectory: Option<PyRef<'_, FourierTrajectory>>) -> PyResult<()> {
         let obs = obs_arg(obs, self.batch.num_envs(), self.batch.obs_dim())?;
         let seeds: Vec<Option<u64>> = seeds
