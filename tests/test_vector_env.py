@@ -267,3 +267,20 @@ def test_info_is_empty_when_every_env_autoresets_like_sync():
         _assert_same_info(i1, i2, k)
         if k == 3:
             assert i1 == {} and i2 == {}, "every env resets on step 4"
+
+
+def test_copy_false_reuses_the_output_arrays_with_the_same_results():
+    acts = np.random.default_rng(3).uniform(-1, 1, (40, 3, 6))
+    a, b = make_vec(3, **SCENARIO), make_vec(3, copy=False, **SCENARIO)
+    a.reset(seed=2)
+    b.reset(seed=2)
+    first = None
+    for k, x in enumerate(acts):
+        o1, r1, t1, u1, i1 = a.step(x)
+        o2, r2, t2, u2, i2 = b.step(x)
+        first = o2 if first is None else first
+        assert o2 is first, "copy=False writes into the same array"
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(t1 | u1, t2 | u2)
+        assert set(i1) == set(i2) and all(np.array_equal(i1[key], i2[key]) for key in i1), k
+    with pytest.raises(errors.InvalidParameterError):
+        make_vec(2, copy="no")

@@ -41,8 +41,13 @@ class UnderwaterArmVectorEnv(VectorEnv):
     (they are for ``SyncVectorEnv``/``AsyncVectorEnv``), so the mode is a keyword of this env.
     ``info`` holds the single env's keys as arrays (N × dof or N) with Gymnasium's "_key" masks.
 
+    Outputs are numpy arrays written by Rust, no Python object per env. ``copy=False`` (as
+    ``SyncVectorEnv(copy=False)``) reuses the same output arrays every step: no allocation, but
+    the arrays of a step are overwritten by the next (copy what you keep).
+
     Keyword arguments: those of :class:`UnderwaterArmEnv` (``render_mode`` must be None), plus
-    ``num_envs`` and ``num_threads``; ``max_episode_steps`` comes from the registration.
+    ``num_envs``, ``num_threads``, ``autoreset_mode`` and ``copy``; ``max_episode_steps`` comes from
+    the registration.
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -54,6 +59,7 @@ class UnderwaterArmVectorEnv(VectorEnv):
         *,
         num_threads: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        copy: bool = True,
         model: Any = None,
         frame_skip: int | None = None,
         control_period: float | None = None,
@@ -94,7 +100,7 @@ class UnderwaterArmVectorEnv(VectorEnv):
                 f"{[m.value for m in AutoresetMode]}"
             ) from None
         self._kwargs = dict(
-            num_envs=num_envs, num_threads=num_threads, autoreset_mode=mode, model=model, frame_skip=frame_skip,
+            num_envs=num_envs, num_threads=num_threads, autoreset_mode=mode, copy=copy, model=model, frame_skip=frame_skip,
             control_period=control_period, episode_duration=episode_duration,
             trajectory=trajectory, disturbance=disturbance, disturbance_scale=disturbance_scale,
             disturbance_params=disturbance_params, temperature=temperature,
@@ -109,6 +115,9 @@ class UnderwaterArmVectorEnv(VectorEnv):
         kw.pop("num_envs")
         kw.pop("num_threads")
         kw.pop("autoreset_mode")
+        if not isinstance(kw.pop("copy"), bool):
+            raise errors.InvalidParameterError(f"copy = {copy!r}: expected True or False")
+        self._copy = copy
         self.arm_model = resolve_model(kw.pop("model"))
         self._core = _BatchEnv(self.arm_model, num_envs, num_threads, **core_kwargs(self.arm_model, **kw))
         n, d = self._core.dof, self._core.obs_dim
@@ -185,7 +194,7 @@ class UnderwaterArmVectorEnv(VectorEnv):
             raise errors.InvalidParameterError(
                 f"actions dtype = {actions.dtype}: expected a float array of shape ({self.num_envs}, {self._core.dof})"
             )
-        obs, reward, terminated, truncated, info = self._core.step(actions)
+        obs, reward, terminated, truncated, info = self._core.step(actions, self._copy)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             done = terminated | truncated
             if done.any():

@@ -631,6 +631,27 @@ impl _Env {
 pub struct _BatchEnv {
     batch: BatchEnv,
     hydro: bool,
+    /// The output arrays reused by `step(copy=False)`, made on first use.
+    bufs: Option<StepBufs>,
+}
+
+/// Output arrays of one batched step: obs, reward, terminated, truncated, has_info, the five
+/// N × dof info arrays, reward_tracking, reward_effort.
+struct StepBufs {
+    obs: Py<PyArray2<f64>>,
+    reward: Py<PyArray1<f64>>,
+    flags: [Py<PyArray1<bool>>; 3],
+    joints: [Py<PyArray2<f64>>; 5],
+    terms: [Py<PyArray1<f64>>; 2],
+}
+
+impl StepBufs {
+    fn new(py: Python<'_>, n: usize, d: usize, dof: usize) -> Self {
+        let f = || PyArray1::<bool>::zeros(py, n, false).unbind();
+        let m = || PyArray2::<f64>::zeros(py, [n, dof], false).unbind();
+        let r = || PyArray1::<f64>::zeros(py, n, false).unbind();
+        StepBufs { obs: PyArray2::<f64>::zeros(py, [n, d], false).unbind(), reward: r(), flags: [f(), f(), f()], joints: [m(), m(), m(), m(), m()], terms: [r(), r()] }
+    }
 }
 
 #[pymethods]
@@ -653,7 +674,7 @@ impl _BatchEnv {
         let mut batch = BatchEnv::new(m, c, num_envs, num_threads).map_err(to_py)?;
         let hydro = hydro_flag(kwargs)?;
         batch.set_compute_hydrodynamics(hydro);
-        Ok(_BatchEnv { batch, hydro })
+        Ok(_BatchEnv { batch, hydro, bufs: None })
     }
     /// Reset every env (`seeds`: one int or None per env) and return obs (N × obs_dim).
     #[pyo3(signature = (seeds, trajectory = None))]
@@ -675,20 +696,27 @@ impl _BatchEnv {
     }
     /// Step every env with actions (N × dof): (obs, reward, terminated, truncated, info),
     /// info as Gymnasium vector info (arrays plus "_key" masks). NEXT_STEP autoreset.
-    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+    /// `copy=False` writes into the same arrays every step (as SyncVectorEnv(copy=False)): no
+    /// allocation, but the arrays of the last step are overwritten by the next.
+    #[pyo3(signature = (actions, copy = true))]
+    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>, copy: bool) -> PyResult<Bound<'py, PyTuple>> {
         let (n, d, dof) = (self.batch.num_envs(), self.batch.obs_dim(), self.batch.dof());
         let acts = batch_actions(actions, n, dof)?;
-        let obs = PyArray2::<f64>::zeros(py, [n, d], false);
-        let reward = PyArray1::<f64>::zeros(py, n, false);
-        let term = PyArray1::<bool>::zeros(py, n, false);
-        let trunc = PyArray1::<bool>::zeros(py, n, false);
-        let has = PyArray1::<bool>::zeros(py, n, false);
-        let m = || PyArray2::<f64>::zeros(py, [n, dof], false);
-        let (e, t, dist, f, h) = (m(), m(), m(), m(), m());
-        let rt = PyArray1::<f64>::zeros(py, n, false);
-        let re = PyArray1::<f64>::zeros(py, n, false);
-        // SAFETY: every array was just created here, is contiguous and referenced nowhere else
-        // until this call returns it.
+        let fresh;
+        let b = if copy {
+            fresh = StepBufs::new(py, n, d, dof);
+            &fresh
+        } else {
+            self.bufs.get_or_insert_with(|| StepBufs::new(py, n, d, dof))
+        };
+        let obs = b.obs.bind(py).clone();
+        let reward = b.reward.bind(py).clone();
+        let [term, trunc, has] = b.flags.each_ref().map(|a| a.bind(py).clone());
+        let [e, t, dist, f, h] = b.joints.each_ref().map(|a| a.bind(py).clone());
+        let [rt, re] = b.terms.each_ref().map(|a| a.bind(py).clone());
+        // SAFETY: the arrays are contiguous and owned by this object: either made just now and
+        // referenced nowhere else until returned, or (copy=False) the reused output arrays,
+        // which by contract are rewritten by every step while the caller holds the GIL.
         let out = unsafe {
             BatchOut {
                 obs: obs.as_slice_mut().expect("contiguous"),
