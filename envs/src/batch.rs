@@ -112,6 +112,54 @@ impl<'a> BatchOut<'a> {
     }
 }
 
+/// Heap bytes of one env of the paper arm (6 joints), measured (about 19 kB), with a margin;
+/// the per-joint matrices make it grow with dof².
+const BYTES_PER_ENV_6DOF: u64 = 24 * 1024;
+
+/// The memory `num_envs` envs of `dof` joints need (bytes, an upper estimate).
+pub fn estimated_bytes(num_envs: usize, dof: usize) -> u64 {
+    let k = ((dof.max(6) * dof.max(6)) as u64).div_ceil(36);
+    (num_envs as u64).saturating_mul(BYTES_PER_ENV_6DOF * k)
+}
+
+/// The memory this process may still allocate (bytes): the smaller of the system's
+/// available memory (/proc/meminfo MemAvailable) and the cgroup's limit minus its usage;
+/// None where neither is known.
+pub fn available_memory() -> Option<u64> {
+    let mem = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()).map(|kb| kb * 1024)
+    });
+    let read = |p: &str| std::fs::read_to_string(p).ok().and_then(|t| t.trim().parse::<u64>().ok());
+    let cg = match (read("/sys/fs/cgroup/memory.max"), read("/sys/fs/cgroup/memory.current")) {
+        (Some(max), Some(cur)) => Some(max.saturating_sub(cur)),
+        _ => None,
+    };
+    match (mem, cg) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// Refuse a request of `need` bytes (for `value` of the argument `name`) above `available`.
+pub fn check_memory(name: &str, value: usize, need: u64, available: Option<u64>) -> Result<()> {
+    if let Some(avail) = available {
+        if need > avail {
+            let gb = |b: u64| b as f64 / 1e9;
+            return Err(Error::InvalidParameter {
+                name: name.into(),
+                value: value.to_string(),
+                expected: format!(
+                    "at most the memory available: {value} needs about {:.1} GB, {:.1} GB are available (limit about {} here)",
+                    gb(need),
+                    gb(avail),
+                    (value as u128 * avail as u128 / need.max(1) as u128)
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Envs per leaf of the work split (small enough to balance, large enough to amortise).
 const LEAF: usize = 4;
 
@@ -123,6 +171,7 @@ pub struct BatchEnv {
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
     was_reset: bool,
+    autoreset: bool,
 }
 
 impl BatchEnv {
@@ -143,6 +192,8 @@ impl BatchEnv {
                 expected: "1 to 1024 threads, or None for one per core".into(),
             });
         }
+        let need = estimated_bytes(num_envs, model.dof());
+        check_memory("num_envs", num_envs, need, available_memory())?;
         let first = Env::new(model, config)?;
         let envs = vec![first; num_envs];
         let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
@@ -151,10 +202,16 @@ impl BatchEnv {
             .thread_name(|i| format!("uwarm-env-{i}"))
             .build()
             .map_err(|e| Error::InvalidParameter { name: "num_threads".into(), value: threads.to_string(), expected: e.to_string() })?;
-        Ok(BatchEnv { needs_reset: vec![false; num_envs], envs, pool: Arc::new(pool), threads, was_reset: false })
+        Ok(BatchEnv { needs_reset: vec![false; num_envs], envs, pool: Arc::new(pool), threads, was_reset: false, autoreset: true })
     }
 
-    /// Compute the hydrodynamic torque of the info in every env (default true).
+    /// NEXT_STEP autoreset on (default) or off. Off (Gymnasium's DISABLED mode), stepping an
+    /// env that ended is an `Error::State`: reset it first ([`BatchEnv::reset_masked`]).
+    pub fn set_autoreset(&mut self, on: bool) {
+        self.autoreset = on;
+    }
+
+    /// Compute the hydrodynamic torque of the info in every env (default false).
     pub fn set_compute_hydrodynamics(&mut self, on: bool) {
         self.envs.iter_mut().for_each(|e| e.compute_hydrodynamics = on);
     }
@@ -177,6 +234,15 @@ impl BatchEnv {
     /// The envs (read-only).
     pub fn envs(&self) -> &[Env] {
         &self.envs
+    }
+    /// Whether the batch was reset (step allowed).
+    pub fn was_reset(&self) -> bool {
+        self.was_reset
+    }
+    pub(crate) fn set_state_parts(&mut self, envs: Vec<Env>, flags: Vec<bool>, was_reset: bool) {
+        self.envs = envs;
+        self.needs_reset = flags;
+        self.was_reset = was_reset;
     }
     /// Envs that will be reset by the next step (NEXT_STEP autoreset).
     pub fn needs_reset(&self) -> &[bool] {
@@ -210,6 +276,52 @@ impl BatchEnv {
         });
         r?;
         self.needs_reset.fill(false);
+        self.was_reset = true;
+        Ok(())
+    }
+
+    /// Reset the envs with `mask[i]` set (seed `seeds[i]`, None: the next of its chain), writing
+    /// their rows of `obs` (N × obs_dim; other rows untouched) and clearing their autoreset
+    /// flags; Gymnasium's `reset(options={"reset_mask": mask})`.
+    pub fn reset_masked(&mut self, mask: &[bool], seeds: &[Option<u64>], trajectory: Option<&FourierTrajectory>, obs: &mut [f64]) -> Result<()> {
+        let (n, d) = (self.num_envs(), self.obs_dim());
+        if mask.len() != n {
+            return Err(Error::SizeMismatch { name: "reset_mask".into(), expected: n, got: mask.len() });
+        }
+        if seeds.len() != n {
+            return Err(Error::SizeMismatch { name: "seeds".into(), expected: n, got: seeds.len() });
+        }
+        check_len("obs", obs, n * d)?;
+        if !self.was_reset && !mask.iter().all(|m| *m) {
+            return Err(Error::State("reset(options={\"reset_mask\": ...}) before a full reset(): reset every env first".into()));
+        }
+        if let Some(t) = trajectory {
+            if t.dof != self.dof() {
+                return Err(Error::SizeMismatch { name: "trajectory dof".into(), expected: self.dof(), got: t.dof });
+            }
+        }
+        let envs = &mut self.envs;
+        let flags = &mut self.needs_reset;
+        let r: Result<()> = self.pool.install(|| {
+            use rayon::prelude::*;
+            envs.par_iter_mut()
+                .zip(flags.par_iter_mut())
+                .zip(obs.par_chunks_mut(d))
+                .zip(mask.par_iter().zip(seeds.par_iter()))
+                .with_min_len(LEAF)
+                .map(|(((e, f), o), (m, s))| {
+                    if *m {
+                        *f = false;
+                        e.reset(*s, trajectory, o)
+                    } else {
+                        Ok(())
+                    }
+                })
+                .collect::<Vec<_>>()
+                .into_iter()
+                .collect()
+        });
+        r?;
         self.was_reset = true;
         Ok(())
     }
@@ -253,20 +365,32 @@ impl BatchEnv {
         check_len("actions", actions, n * dof)?;
         check_finite("actions", actions)?;
         out.check(n, d, dof)?;
+        if !self.autoreset {
+            if let Some(i) = self.needs_reset.iter().position(|f| *f) {
+                return Err(Error::State(format!(
+                    "env {i} has ended (terminated or truncated) and autoreset is off: reset it (reset_mask) before stepping"
+                )));
+            }
+        }
         let envs = &mut self.envs;
         let flags = &mut self.needs_reset;
-        self.pool.install(|| step_range(envs, flags, actions, out, d, dof))
+        if self.threads == 1 {
+            // On the calling thread: no job is injected into the pool (whose queue allocates a
+            // block every 63 jobs), so a step allocates nothing.
+            return step_range(envs, flags, actions, out, d, dof, false);
+        }
+        self.pool.install(|| step_range(envs, flags, actions, out, d, dof, true))
     }
 }
 
-fn step_range(envs: &mut [Env], flags: &mut [bool], actions: &[f64], out: BatchOut<'_>, d: usize, dof: usize) -> Result<()> {
-    if envs.len() > LEAF {
+fn step_range(envs: &mut [Env], flags: &mut [bool], actions: &[f64], out: BatchOut<'_>, d: usize, dof: usize, parallel: bool) -> Result<()> {
+    if parallel && envs.len() > LEAF {
         let mid = envs.len() / 2;
         let (e1, e2) = envs.split_at_mut(mid);
         let (f1, f2) = flags.split_at_mut(mid);
         let (a1, a2) = actions.split_at(mid * dof);
         let (o1, o2) = out.split_at(mid, d, dof);
-        let (r1, r2) = rayon::join(|| step_range(e1, f1, a1, o1, d, dof), || step_range(e2, f2, a2, o2, d, dof));
+        let (r1, r2) = rayon::join(|| step_range(e1, f1, a1, o1, d, dof, true), || step_range(e2, f2, a2, o2, d, dof, true));
         return r1.and(r2);
     }
     for (k, env) in envs.iter_mut().enumerate() {

@@ -201,7 +201,26 @@ fn trajectory_arg(obj: &Bound<'_, PyAny>) -> PyResult<TrajectorySource> {
 /// The disturbance from a kind name (or a `Disturbance`), a scale and the kind's parameters.
 /// For a name, the base scale per joint is the paper's σ on a 6-joint arm, 4 % of τ_max on
 /// others; a float `scale` multiplies it, an array replaces it (N·m).
+/// The largest disturbance scale accepted per joint (N·m): far beyond any actuator (the
+/// paper arm's τ_max ≤ 500 N·m), small enough that no product in the dynamics overflows.
+const MAX_DISTURBANCE_SCALE: f64 = 1e6;
+
+fn check_scale(sigma: &[f64]) -> PyResult<()> {
+    if let Some(s) = sigma.iter().find(|s| !(s.is_finite() && **s <= MAX_DISTURBANCE_SCALE)) {
+        return Err(invalid("disturbance_scale", format!("{s} N·m"), "a disturbance scale of at most 1e6 N·m per joint"));
+    }
+    Ok(())
+}
+
 fn disturbance_arg(model: &Model, kind: &Bound<'_, PyAny>, scale: Option<&Bound<'_, PyAny>>, params: Option<Vec<f64>>) -> PyResult<core::Disturbance> {
+    let d = disturbance_arg_unchecked(model, kind, scale, params)?;
+    for c in &d.components {
+        check_scale(&c.scale)?;
+    }
+    Ok(d)
+}
+
+fn disturbance_arg_unchecked(model: &Model, kind: &Bound<'_, PyAny>, scale: Option<&Bound<'_, PyAny>>, params: Option<Vec<f64>>) -> PyResult<core::Disturbance> {
     let n = model.dof();
     if let Ok(d) = kind.cast::<Disturbance>() {
         let mut d = d.get().inner.clone();
@@ -267,7 +286,6 @@ struct Kwargs<'py> {
     current: Option<Bound<'py, PyAny>>,
     tracking_weight: Option<Bound<'py, PyAny>>,
     effort_weight: Option<f64>,
-    termination_cost: Option<f64>,
     observation_noise: Option<Bound<'py, PyAny>>,
     preview: Option<usize>,
     preview_interval: Option<f64>,
@@ -305,7 +323,6 @@ impl<'py> Kwargs<'py> {
             current: any_item(d, "current")?,
             tracking_weight: any_item(d, "tracking_weight")?,
             effort_weight: item(d, "effort_weight", "a weight ≥ 0")?,
-            termination_cost: item(d, "termination_cost", "a cost ≥ 0 (rad²)")?,
             observation_noise: any_item(d, "observation_noise")?,
             preview: item(d, "preview", "an integer ≥ 0 (number of future reference positions)")?,
             preview_interval: item(d, "preview_interval", "a time in seconds")?,
@@ -315,7 +332,7 @@ impl<'py> Kwargs<'py> {
     }
 }
 
-const KWARGS: [&str; 21] = [
+const KWARGS: [&str; 20] = [
     "hydrodynamic_info",
     "frame_skip",
     "episode_duration",
@@ -331,7 +348,6 @@ const KWARGS: [&str; 21] = [
     "current",
     "tracking_weight",
     "effort_weight",
-    "termination_cost",
     "observation_noise",
     "preview",
     "preview_interval",
@@ -409,9 +425,6 @@ fn build<'py>(py: Python<'py>, model: &Arc<Model>, kwargs: Option<&Bound<'py, Py
     if let Some(v) = k.effort_weight {
         c.reward.effort_weight = v;
     }
-    if let Some(v) = k.termination_cost {
-        c.reward.termination_cost = v;
-    }
     if let Some(o) = &k.observation_noise {
         c.observation_noise = match o.extract::<f64>() {
             Ok(x) => vec![x],
@@ -433,12 +446,13 @@ fn build<'py>(py: Python<'py>, model: &Arc<Model>, kwargs: Option<&Bound<'py, Py
     Ok((model.clone(), c))
 }
 
-/// `hydrodynamic_info` (default True): compute info["hydrodynamic_torque"] (one more
-/// inverse-dynamics pass per simulator step); False drops the key.
+/// `hydrodynamic_info` (default False): compute info["hydrodynamic_torque"] (one more
+/// inverse-dynamics pass per simulator step, about a third of the physics step); False (the
+/// default) leaves the key out.
 fn hydro_flag(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<bool> {
     match kwargs {
-        Some(d) => Ok(item::<bool>(d, "hydrodynamic_info", "True or False")?.unwrap_or(true)),
-        None => Ok(true),
+        Some(d) => Ok(item::<bool>(d, "hydrodynamic_info", "True or False")?.unwrap_or(false)),
+        None => Ok(false),
     }
 }
 
@@ -514,6 +528,16 @@ impl _Env {
         let obs = PyArray1::from_slice(py, &self.obs);
         let info = info_dict(py, &self.env.info, self.env.compute_hydrodynamics)?;
         (obs, r.reward, r.terminated, r.truncated, info).into_pyobject(py)
+    }
+    /// The running state as bytes (simulator state, RNG streams, time, temperature,
+    /// trajectory, episode counters, last info): `set_state` on an env built with the same
+    /// arguments continues bit-identically.
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, &self.env.snapshot())
+    }
+    /// Continue from `get_state()` bytes of an env built with the same arguments.
+    fn set_state(&mut self, state: &[u8]) -> PyResult<()> {
+        self.env.restore(state).map_err(to_py)
     }
     /// Number of joints.
     #[getter]
@@ -607,18 +631,50 @@ impl _Env {
 pub struct _BatchEnv {
     batch: BatchEnv,
     hydro: bool,
+    /// The output arrays reused by `step(copy=False)`, made on first use.
+    bufs: Option<StepBufs>,
+}
+
+/// Output arrays of one batched step: obs, reward, terminated, truncated, has_info, the five
+/// N × dof info arrays, reward_tracking, reward_effort.
+struct StepBufs {
+    obs: Py<PyArray2<f64>>,
+    reward: Py<PyArray1<f64>>,
+    flags: [Py<PyArray1<bool>>; 3],
+    joints: [Py<PyArray2<f64>>; 5],
+    terms: [Py<PyArray1<f64>>; 2],
+}
+
+impl StepBufs {
+    fn new(py: Python<'_>, n: usize, d: usize, dof: usize) -> Self {
+        let f = || PyArray1::<bool>::zeros(py, n, false).unbind();
+        let m = || PyArray2::<f64>::zeros(py, [n, dof], false).unbind();
+        let r = || PyArray1::<f64>::zeros(py, n, false).unbind();
+        StepBufs { obs: PyArray2::<f64>::zeros(py, [n, d], false).unbind(), reward: r(), flags: [f(), f(), f()], joints: [m(), m(), m(), m(), m()], terms: [r(), r()] }
+    }
 }
 
 #[pymethods]
 impl _BatchEnv {
     #[new]
     #[pyo3(signature = (model, num_envs, num_threads = None, **kwargs))]
-    fn new(model: &Bound<'_, ArmModel>, num_envs: usize, num_threads: Option<usize>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(model: &Bound<'_, ArmModel>, num_envs: &Bound<'_, PyAny>, num_threads: Option<&Bound<'_, PyAny>>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let count = |o: &Bound<'_, PyAny>, name: &str, expected: &str| -> PyResult<usize> {
+            if o.is_instance_of::<pyo3::types::PyBool>() || !o.is_instance_of::<pyo3::types::PyInt>() && !o.hasattr("__index__")? {
+                return Err(invalid(name, short_repr(o), expected));
+            }
+            o.extract::<usize>().map_err(|_| invalid(name, short_repr(o), expected))
+        };
+        let num_envs = count(num_envs, "num_envs", "an integer from 1 to 2²⁰ environments")?;
+        let num_threads = match num_threads {
+            Some(t) if !t.is_none() => Some(count(t, "num_threads", "an integer from 1 to 1024 threads, or None")?),
+            _ => None,
+        };
         let (m, c) = build(model.py(), &model.get().model, kwargs)?;
         let mut batch = BatchEnv::new(m, c, num_envs, num_threads).map_err(to_py)?;
         let hydro = hydro_flag(kwargs)?;
         batch.set_compute_hydrodynamics(hydro);
-        Ok(_BatchEnv { batch, hydro })
+        Ok(_BatchEnv { batch, hydro, bufs: None })
     }
     /// Reset every env (`seeds`: one int or None per env) and return obs (N × obs_dim).
     #[pyo3(signature = (seeds, trajectory = None))]
@@ -640,20 +696,27 @@ impl _BatchEnv {
     }
     /// Step every env with actions (N × dof): (obs, reward, terminated, truncated, info),
     /// info as Gymnasium vector info (arrays plus "_key" masks). NEXT_STEP autoreset.
-    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+    /// `copy=False` writes into the same arrays every step (as SyncVectorEnv(copy=False)): no
+    /// allocation, but the arrays of the last step are overwritten by the next.
+    #[pyo3(signature = (actions, copy = true))]
+    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>, copy: bool) -> PyResult<Bound<'py, PyTuple>> {
         let (n, d, dof) = (self.batch.num_envs(), self.batch.obs_dim(), self.batch.dof());
         let acts = batch_actions(actions, n, dof)?;
-        let obs = PyArray2::<f64>::zeros(py, [n, d], false);
-        let reward = PyArray1::<f64>::zeros(py, n, false);
-        let term = PyArray1::<bool>::zeros(py, n, false);
-        let trunc = PyArray1::<bool>::zeros(py, n, false);
-        let has = PyArray1::<bool>::zeros(py, n, false);
-        let m = || PyArray2::<f64>::zeros(py, [n, dof], false);
-        let (e, t, dist, f, h) = (m(), m(), m(), m(), m());
-        let rt = PyArray1::<f64>::zeros(py, n, false);
-        let re = PyArray1::<f64>::zeros(py, n, false);
-        // SAFETY: every array was just created here, is contiguous and referenced nowhere else
-        // until this call returns it.
+        let fresh;
+        let b = if copy {
+            fresh = StepBufs::new(py, n, d, dof);
+            &fresh
+        } else {
+            self.bufs.get_or_insert_with(|| StepBufs::new(py, n, d, dof))
+        };
+        let obs = b.obs.bind(py).clone();
+        let reward = b.reward.bind(py).clone();
+        let [term, trunc, has] = b.flags.each_ref().map(|a| a.bind(py).clone());
+        let [e, t, dist, f, h] = b.joints.each_ref().map(|a| a.bind(py).clone());
+        let [rt, re] = b.terms.each_ref().map(|a| a.bind(py).clone());
+        // SAFETY: the arrays are contiguous and owned by this object: either made just now and
+        // referenced nowhere else until returned, or (copy=False) the reused output arrays,
+        // which by contract are rewritten by every step while the caller holds the GIL.
         let out = unsafe {
             BatchOut {
                 obs: obs.as_slice_mut().expect("contiguous"),
@@ -673,6 +736,9 @@ impl _BatchEnv {
         let batch = &mut self.batch;
         py.detach(|| batch.step(&acts, out)).map_err(to_py)?;
         let info = PyDict::new(py);
+        // Gymnasium's vector info: no key at all when no env has info this step (every env
+        // autoreset), as SyncVectorEnv returns.
+        let any_info = unsafe { has.as_slice() }.expect("contiguous").iter().any(|h| *h);
         for (k, v) in [
             ("tracking_error", e.into_any()),
             ("tau", t.into_any()),
@@ -682,7 +748,7 @@ impl _BatchEnv {
             ("reward_tracking", rt.into_any()),
             ("reward_effort", re.into_any()),
         ] {
-            if k == "hydrodynamic_torque" && !self.hydro {
+            if !any_info || (k == "hydrodynamic_torque" && !self.hydro) {
                 continue;
             }
             info.set_item(k, v)?;
@@ -690,13 +756,82 @@ impl _BatchEnv {
         }
         (obs, reward, term, trunc, info).into_pyobject(py)
     }
+    /// Reset the envs with `mask[i]` True (seeds: one int or None per env), writing their rows
+    /// of `obs` (N × obs_dim float64, C-contiguous) in place; the others are untouched.
+    #[pyo3(signature = (mask, seeds, obs, trajectory = None))]
+    fn reset_masked(&mut self, py: Python<'_>, mask: Vec<bool>, seeds: &Bound<'_, PyAny>, obs: &Bound<'_, PyAny>, trajectory: Option<PyRef<'_, FourierTrajectory>>) -> PyResult<()> {
+        let obs = obs_arg(obs, self.batch.num_envs(), self.batch.obs_dim())?;
+        let seeds: Vec<Option<u64>> = seeds
+            .try_iter()
+            .map_err(|_| invalid("seed", short_repr(seeds), "a list of one seed (or None) per env"))?
+            .enumerate()
+            .map(|(i, x)| opt_seed_arg(Some(&x?), &format!("seed[{i}]")))
+            .collect::<PyResult<_>>()?;
+        let mut rw = obs.try_readwrite().map_err(|e| invalid("obs", e.to_string(), "a writeable float64 array"))?;
+        let o = rw.as_slice_mut().map_err(|_| invalid("obs", "a non-contiguous array".into(), "a C-contiguous (N, obs_dim) float64 array"))?;
+        let t = trajectory.as_ref().map(|t| t.inner.clone());
+        let batch = &mut self.batch;
+        py.detach(|| batch.reset_masked(&mask, &seeds, t.as_ref(), o)).map_err(to_py)
+    }
+    /// NEXT_STEP autoreset on (default) or off (Gymnasium's DISABLED mode: stepping an env
+    /// that ended raises StateError).
+    fn set_autoreset(&mut self, on: bool) {
+        self.batch.set_autoreset(on);
+    }
     /// Reset now every env that ended on the last step, writing its row of `obs` (N × obs_dim,
     /// float64, C-contiguous) in place (SB3's same-step autoreset).
-    fn reset_done(&mut self, py: Python<'_>, obs: &Bound<'_, PyArray2<f64>>) -> PyResult<()> {
+    fn reset_done(&mut self, py: Python<'_>, obs: &Bound<'_, PyAny>) -> PyResult<()> {
+        let obs = obs_arg(obs, self.batch.num_envs(), self.batch.obs_dim())?;
         let mut rw = obs.try_readwrite().map_err(|e| invalid("obs", e.to_string(), "a writeable float64 array"))?;
         let o = rw.as_slice_mut().map_err(|_| invalid("obs", "a non-contiguous array".into(), "a C-contiguous (N, obs_dim) float64 array"))?;
         let batch = &mut self.batch;
         py.detach(|| batch.reset_done(o)).map_err(to_py)
+    }
+    /// Benchmark helper: `steps` batched steps with the same actions (N × dof) entirely in Rust
+    /// (GIL released, no Python object per step, autoresets included); returns the wall time in
+    /// seconds. Used by benchmarks/bench_env.py to split the cost of a
+    /// step between the engine and the Python boundary.
+    fn bench_steps(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>, steps: usize) -> PyResult<f64> {
+        let (n, d, dof) = (self.batch.num_envs(), self.batch.obs_dim(), self.batch.dof());
+        let acts = batch_actions(actions, n, dof)?;
+        let mut obs = vec![0.0; n * d];
+        let (mut rew, mut te, mut tr, mut hi) = (vec![0.0; n], vec![false; n], vec![false; n], vec![false; n]);
+        let mut m = vec![vec![0.0; n * dof]; 5];
+        let (mut rt, mut re) = (vec![0.0; n], vec![0.0; n]);
+        let batch = &mut self.batch;
+        py.detach(|| {
+            let t = std::time::Instant::now();
+            for _ in 0..steps {
+                let [e, tq, dt, f, h] = &mut m[..] else { unreachable!() };
+                batch.step(
+                    &acts,
+                    BatchOut {
+                        obs: &mut obs,
+                        reward: &mut rew,
+                        terminated: &mut te,
+                        truncated: &mut tr,
+                        has_info: &mut hi,
+                        tracking_error: e,
+                        tau: tq,
+                        disturbance_torque: dt,
+                        friction_torque: f,
+                        hydrodynamic_torque: h,
+                        reward_tracking: &mut rt,
+                        reward_effort: &mut re,
+                    },
+                )?;
+            }
+            Ok(t.elapsed().as_secs_f64())
+        })
+        .map_err(to_py)
+    }
+    /// Every env's running state and the autoreset flags as bytes (see `_Env.get_state`).
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, &self.batch.snapshot())
+    }
+    /// Continue from `get_state()` bytes of a batch built with the same arguments.
+    fn set_state(&mut self, state: &[u8]) -> PyResult<()> {
+        self.batch.restore(state).map_err(to_py)
     }
     /// Number of envs.
     #[getter]
@@ -750,6 +885,21 @@ impl _BatchEnv {
         let e = envs.get(i).ok_or_else(|| invalid("index", i.to_string(), &format!("an env index below {}", envs.len())))?;
         Ok(FourierTrajectory { inner: e.trajectory().clone() })
     }
+}
+
+/// The `obs` buffer of `reset_done`/`reset_masked`: a writeable C-contiguous float64 numpy
+/// array of shape (n, d), with a message saying so for anything else.
+fn obs_arg<'py>(obj: &Bound<'py, PyAny>, n: usize, d: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let expected = format!("a writeable C-contiguous float64 numpy array of shape ({n}, {d})");
+    let got = match obj.cast::<numpy::PyUntypedArray>() {
+        Ok(a) => format!("an array of dtype {} and shape {:?}", a.dtype(), a.shape()),
+        Err(_) => short_repr(obj),
+    };
+    let a = obj.cast::<PyArray2<f64>>().map_err(|_| invalid("obs", got.clone(), &expected))?;
+    if a.shape() != [n, d] || !a.is_c_contiguous() {
+        return Err(invalid("obs", got, &expected));
+    }
+    Ok(a.clone())
 }
 
 fn batch_actions(obj: &Bound<'_, PyAny>, n: usize, dof: usize) -> PyResult<Vec<f64>> {
