@@ -7,8 +7,13 @@
 - Inverse dynamics from Python: ``ArmModel.inverse_dynamics`` (wet, every effect) and the dry
   model, against ``pinocchio.rnea`` on the dry arm; both called from Python with numpy arrays.
 
+- Derivatives: ``ArmModel.forward_dynamics_derivatives`` of the dry 6-DOF arm against
+  ``pinocchio.computeABADerivatives`` (and the inverse-dynamics pair against
+  ``computeRNEADerivatives``), both from Python.
+
 Usage: python benchmarks/bench_core.py [--json out.json] [--markdown out.md]
-Targets: step ≤ 0.6× mj_step; Python inverse_dynamics ≤ 1.0× pinocchio.rnea.
+Targets: step ≤ 0.35× mj_step; Python inverse_dynamics ≤ 1.0× pinocchio.rnea;
+forward_dynamics_derivatives (dry) ≤ 2× pinocchio.computeABADerivatives.
 """
 
 from __future__ import annotations
@@ -153,6 +158,28 @@ def bench_inverse_dynamics(number=20000):
     }
 
 
+def bench_derivatives(number=5000):
+    import pinocchio as pin
+
+    dry = ua.ArmModel.paper().with_effects(hydrodynamics=False, buoyancy=False, friction=False)
+    wet = ua.ArmModel.paper()
+    pm = pinocchio_paper_arm()
+    pd = pm.createData()
+    rng = np.random.default_rng(0)
+    q, v, a = (np.ascontiguousarray(x) for x in rng.uniform(-1, 1, (3, 6)))
+
+    def per_call(stmt):
+        return best_of(lambda: timeit.timeit(stmt, number=number)) / number
+
+    return {
+        "ours_dry_fd_derivatives_s": per_call(lambda: dry.forward_dynamics_derivatives(q, v, a)),
+        "ours_wet_fd_derivatives_s": per_call(lambda: wet.forward_dynamics_derivatives(q, v, a)),
+        "ours_dry_id_derivatives_s": per_call(lambda: dry.inverse_dynamics_derivatives(q, v, a)),
+        "pinocchio_aba_derivatives_s": per_call(lambda: pin.computeABADerivatives(pm, pd, q, v, a)),
+        "pinocchio_rnea_derivatives_s": per_call(lambda: pin.computeRNEADerivatives(pm, pd, q, v, a)),
+    }
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", help="write results as JSON here")
@@ -161,11 +188,17 @@ def main():
     import mujoco
     import pinocchio
 
-    r = {**bench_step(), **bench_inverse_dynamics()}
+    load = os.getloadavg()[0]
+    r = {**bench_step(), **bench_inverse_dynamics(), **bench_derivatives()}
     step_ratio = r["ours_step_s"] / r["mujoco_step_s"]
     id_ratio = r["ours_wet_inverse_dynamics_s"] / r["pinocchio_rnea_s"]
     id_dry_ratio = r["ours_dry_inverse_dynamics_s"] / r["pinocchio_rnea_s"]
+    fdd_ratio = r["ours_dry_fd_derivatives_s"] / r["pinocchio_aba_derivatives_s"]
+    idd_ratio = r["ours_dry_id_derivatives_s"] / r["pinocchio_rnea_derivatives_s"]
     r.update(
+        load_average_before=load,
+        fd_derivatives_ratio_vs_pinocchio=fdd_ratio,
+        id_derivatives_ratio_vs_pinocchio=idd_ratio,
         step_ratio_vs_mujoco=step_ratio,
         inverse_dynamics_ratio_vs_pinocchio=id_ratio,
         dry_inverse_dynamics_ratio_vs_pinocchio=id_dry_ratio,
@@ -173,14 +206,18 @@ def main():
         versions={"underwater_arm": ua.__version__, "mujoco": mujoco.__version__, "pinocchio": pinocchio.__version__},
     )
     rows = [
-        ("full physics step (paper arm, water, friction, disturbance)", r["ours_step_s"], "MuJoCo mj_step, fluid on (mujoco.rollout)", r["mujoco_step_s"], step_ratio, 0.6),
+        ("full physics step (paper arm, water, friction, disturbance)", r["ours_step_s"], "MuJoCo mj_step, fluid on (mujoco.rollout)", r["mujoco_step_s"], step_ratio, 0.35),
         ("Python inverse_dynamics, wet (every effect)", r["ours_wet_inverse_dynamics_s"], "pinocchio.rnea from Python (dry)", r["pinocchio_rnea_s"], id_ratio, 1.0),
         ("Python inverse_dynamics, dry", r["ours_dry_inverse_dynamics_s"], "pinocchio.rnea from Python (dry)", r["pinocchio_rnea_s"], id_dry_ratio, 1.0),
+        ("Python forward_dynamics_derivatives, dry", r["ours_dry_fd_derivatives_s"], "pinocchio.computeABADerivatives (dry)", r["pinocchio_aba_derivatives_s"], fdd_ratio, 2.0),
+        ("Python inverse_dynamics_derivatives, dry", r["ours_dry_id_derivatives_s"], "pinocchio.computeRNEADerivatives (dry)", r["pinocchio_rnea_derivatives_s"], idd_ratio, 2.0),
     ]
     md = ["| ours | time | anchor | anchor time | ratio | target | met |", "|---|---|---|---|---|---|---|"]
     for name, t, anchor, ta, ratio, target in rows:
         md.append(f"| {name} | {t * 1e6:.2f} µs | {anchor} | {ta * 1e6:.2f} µs | {ratio:.2f}× | ≤ {target}× | {'yes' if ratio <= target else 'no'} |")
-    md.append(f"\n(MuJoCo's mj_step in a Python loop: {r['mujoco_python_loop_step_s'] * 1e6:.2f} µs per step.)")
+    md.append(f"\n(MuJoCo's mj_step in a Python loop: {r['mujoco_python_loop_step_s'] * 1e6:.2f} µs per step. "
+              f"forward_dynamics_derivatives, wet (every effect): {r['ours_wet_fd_derivatives_s'] * 1e6:.2f} µs. "
+              f"Load average before the run: {load:.2f}.)")
     text = "\n".join(md)
     print(text)
     if args.json:

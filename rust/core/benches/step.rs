@@ -27,6 +27,33 @@ fn benches(c: &mut Criterion) {
     c.bench_function("forward_dynamics/paper wet", |b| {
         b.iter(|| black_box(forward_dynamics(&model, &mut data, &q, &v, &[1.0; 6], 25.0).unwrap()[0]))
     });
+    let t = 25.0;
+    let (mut dq, mut dv, mut du, mut acc) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 6]);
+    c.bench_function("forward_dynamics_derivatives/paper dry", |b| {
+        b.iter(|| {
+            derivatives::forward_dynamics_derivatives_into(&dry, &q, &v, &a, t, &mut acc, &mut dq, &mut dv, &mut du).unwrap();
+            black_box(dq[0])
+        })
+    });
+    c.bench_function("forward_dynamics_derivatives/paper wet", |b| {
+        b.iter(|| {
+            derivatives::forward_dynamics_derivatives_into(&model, &q, &v, &a, t, &mut acc, &mut dq, &mut dv, &mut du).unwrap();
+            black_box(dq[0])
+        })
+    });
+    c.bench_function("inverse_dynamics_derivatives/paper dry", |b| {
+        b.iter(|| {
+            derivatives::inverse_dynamics_derivatives_into(&dry, &q, &v, &a, t, &mut dq, &mut dv, &mut du).unwrap();
+            black_box(dq[0])
+        })
+    });
+    let (mut x1, mut sa, mut sb) = ([0.0; 12], [0.0; 144], [0.0; 72]);
+    c.bench_function("step_derivatives/paper wet", |b| {
+        b.iter(|| {
+            derivatives::step_derivatives_into(&model, &q, &v, &a, t, &mut x1, &mut sa, &mut sb).unwrap();
+            black_box(sa[0])
+        })
+    });
     let shared = Arc::new(model);
     let mut sim = Simulator::new(shared.clone());
     sim.set_disturbance(Disturbance::paper()).unwrap();

@@ -8,9 +8,9 @@
 //! mass never feels gravity).
 
 use crate::error::{check_vec, Result};
-use crate::hydro::skew;
+use crate::kernel::{self, Pass, Workspace};
 use crate::model::{Effects, Model};
-use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
 /// Joint torques split by physical effect (N·m each); they sum to the total.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,11 +40,6 @@ impl Breakdown {
     }
 }
 
-const RIGID: usize = 0;
-const BUOY: usize = 1;
-const DRAG: usize = 2;
-const ADDED: usize = 3;
-
 /// Preallocated workspace the algorithms write into. Make one per model with [`Data::new`];
 /// no algorithm allocates after that.
 #[derive(Debug, Clone)]
@@ -63,9 +58,9 @@ pub struct Data {
     pub alpha: Vec<Vector3<f64>>,
     /// True linear acceleration of the origin a_i (m/s², no gravity), eq. (4).
     pub acceleration: Vec<Vector3<f64>>,
-    force: Vec<[Vector3<f64>; 4]>,
-    moment: Vec<[Vector3<f64>; 4]>,
-    composite: Vec<Matrix6<f64>>,
+    /// Link-space workspace of the generic algorithms ([`crate::kernel`]).
+    pub(crate) ws: Workspace<f64>,
+    pub(crate) parts: Vec<[f64; 6]>,
     /// Total joint torque of the last [`rnea`] (N·m).
     pub tau: DVector<f64>,
     /// The last [`rnea`]'s torques by effect (filled when asked for).
@@ -78,7 +73,6 @@ pub struct Data {
     pub ddq: DVector<f64>,
     /// Net-weight torques of the last [`generalized_gravity`] (N·m).
     pub gravity_torque: DVector<f64>,
-    pub(crate) factor: DMatrix<f64>,
     pub(crate) zeros: Vec<f64>,
 }
 
@@ -94,16 +88,14 @@ impl Data {
             velocity: vec![Vector3::zeros(); n],
             alpha: vec![Vector3::zeros(); n],
             acceleration: vec![Vector3::zeros(); n],
-            force: vec![[Vector3::zeros(); 4]; n],
-            moment: vec![[Vector3::zeros(); 4]; n],
-            composite: vec![Matrix6::zeros(); n],
+            ws: Workspace::new(model),
+            parts: vec![[0.0; 6]; n],
             tau: DVector::zeros(n),
             breakdown: Breakdown::new(n),
             mass_matrix: DMatrix::zeros(n, n),
             nle: DVector::zeros(n),
             ddq: DVector::zeros(n),
             gravity_torque: DVector::zeros(n),
-            factor: DMatrix::zeros(n, n),
             zeros: vec![0.0; n],
         }
     }
@@ -112,12 +104,7 @@ impl Data {
 /// Rotation by angle `q` about the unit `axis` (Rodrigues).
 #[inline]
 pub fn axis_rotation(axis: &Vector3<f64>, q: f64) -> Matrix3<f64> {
-    let (s, c) = q.sin_cos();
-    if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
-        return Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
-    }
-    let k = skew(axis);
-    Matrix3::identity() + k * s + k * k * (1.0 - c)
+    kernel::axis_rotation(axis, q)
 }
 
 /// Forward kinematics: fills `rotation`, `world_rotation`, `world_position` for q.
@@ -140,129 +127,19 @@ pub(crate) fn kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     }
 }
 
-/// Joint rotations ^{i−1}R_i only (the hot path needs no world poses).
-#[inline]
-pub(crate) fn joint_rotations(model: &Model, data: &mut Data, q: &[f64]) {
-    for (i, j) in model.joints.iter().enumerate() {
-        data.rotation[i] = j.placement_rotation * axis_rotation(&j.axis, q[i]);
-    }
-}
-
-/// Options of the inverse-dynamics pass.
-#[derive(Clone, Copy)]
-pub(crate) struct Pass {
-    pub effects: Effects,
-    /// Include the weight (and buoyancy) forces.
-    pub gravity: bool,
-    /// Keep the effects apart in `data.breakdown`.
-    pub separate: bool,
-}
-
-/// The recursive Newton–Euler pass with hydrodynamics, for any effect selection.
-/// Writes `data.tau` (and `data.breakdown` if `pass.separate`). Sizes are the caller's duty.
+/// The f64 inverse-dynamics pass into `data.tau` (and `data.breakdown` if `pass.separate`).
 pub(crate) fn rnea_pass(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64], temperature: f64, pass: Pass) {
-    let n = model.dof();
-    let eff = pass.effects;
-    let slot = |e: usize| if pass.separate { e } else { RIGID };
-    joint_rotations(model, data, q);
-    // Forward recursion, eqs. (1)–(4): velocities and true accelerations of each frame; gravity
-    // and current are carried into each link frame alongside.
-    let (mut w_p, mut v_p, mut al_p, mut a_p) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
-    let (mut g_local, mut vc) = (model.gravity, model.current);
-    for i in 0..n {
-        let j = &model.joints[i];
-        let rt = data.rotation[i].transpose();
-        let p = &j.placement_translation;
-        let wq = j.axis * v[i];
-        let w_in = rt * w_p;
-        let w = w_in + wq;
-        let vel = rt * (v_p + w_p.cross(p));
-        let al = rt * al_p + w_in.cross(&wq) + j.axis * a[i];
-        let acc = rt * (a_p + al_p.cross(p) + w_p.cross(&w_p.cross(p)));
-        g_local = rt * g_local;
-        vc = rt * vc;
-        (w_p, v_p, al_p, a_p) = (w, vel, al, acc);
-        // Loads the joints must supply for link i, eqs. (5)–(8), (18)–(24).
-        let l = &model.links[i];
-        let io = &model.inertia_origin[i];
-        let c = &l.com;
-        let mut f = [Vector3::zeros(); 4];
-        let mut m = [Vector3::zeros(); 4];
-        // Rigid body about the frame origin, eqs. (7)–(8) moved from the COM to the origin.
-        f[RIGID] = l.mass * (acc + al.cross(c) + w.cross(&w.cross(c)));
-        m[RIGID] = io * al + w.cross(&(io * w)) + l.mass * c.cross(&acc);
-        if pass.gravity {
-            // Weight m g at the COM, eq. (6) without the base-acceleration trick (docs/model.md §5).
-            let weight = g_local * l.mass;
-            f[RIGID] -= weight;
-            m[RIGID] -= c.cross(&weight);
-            if eff.buoyancy {
-                // Buoyancy −(ρ_w/ρ_arm) m g at the COM, eq. (19).
-                let lift = -weight * (model.water_density / l.density);
-                f[slot(BUOY)] -= lift;
-                m[slot(BUOY)] -= c.cross(&lift);
-            }
-        }
-        if let Some(cyl) = &l.cylinder {
-            if eff.drag {
-                // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
-                let k = 0.5 * model.water_density * cyl.drag_coefficient * cyl.diameter;
-                for (r, wk) in &model.strips[i] {
-                    let vk = vel + w.cross(r) - vc;
-                    let u = vk - cyl.axis * cyl.axis.dot(&vk);
-                    let fk = u * (k * wk * u.norm());
-                    f[slot(DRAG)] += fk;
-                    m[slot(DRAG)] += r.cross(&fk);
-                }
-            }
-            if eff.added_mass {
-                // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), docs/model.md §6.
-                let lam = &model.added_mass_inertia[i];
-                let vr = vel - vc;
-                let nu = Vector6::new(vr.x, vr.y, vr.z, w.x, w.y, w.z);
-                let dv = acc - w.cross(&vr);
-                let dnu = Vector6::new(dv.x, dv.y, dv.z, al.x, al.y, al.z);
-                let h = lam * nu;
-                let hl = Vector3::new(h[0], h[1], h[2]);
-                let ha = Vector3::new(h[3], h[4], h[5]);
-                let fa = lam * dnu;
-                f[slot(ADDED)] += Vector3::new(fa[0], fa[1], fa[2]) + w.cross(&hl);
-                m[slot(ADDED)] += Vector3::new(fa[3], fa[4], fa[5]) + w.cross(&ha) + vr.cross(&hl);
-            }
-        }
-        data.force[i] = f;
-        data.moment[i] = m;
-    }
-    // Backward recursion, eqs. (9)–(11): forces to the parent, torque = axis · moment.
-    let slots = if pass.separate { 4 } else { 1 };
-    for i in (0..n).rev() {
-        if i + 1 < n {
-            let r = data.rotation[i + 1];
-            let p = model.joints[i + 1].placement_translation;
-            for e in 0..slots {
-                let fc = r * data.force[i + 1][e];
-                let mc = r * data.moment[i + 1][e] + p.cross(&fc);
-                data.force[i][e] += fc;
-                data.moment[i][e] += mc;
-            }
-        }
-    }
-    for i in 0..n {
-        let j = &model.joints[i];
-        let rotor = j.armature * a[i];
-        let fric = if eff.friction { j.friction.torque(v[i], temperature) } else { 0.0 };
-        let tq = |e: usize| j.axis.dot(&data.moment[i][e]);
-        if pass.separate {
-            let b = &mut data.breakdown;
-            b.rigid_body[i] = tq(RIGID);
-            b.buoyancy[i] = tq(BUOY);
-            b.drag[i] = tq(DRAG);
-            b.added_mass[i] = tq(ADDED);
-            b.rotor[i] = rotor;
-            b.friction[i] = fric;
-            data.tau[i] = b.rigid_body[i] + b.buoyancy[i] + b.drag[i] + b.added_mass[i] + rotor + fric;
-        } else {
-            data.tau[i] = tq(RIGID) + rotor + fric;
+    let parts = if pass.separate { Some(data.parts.as_mut_slice()) } else { None };
+    kernel::rnea_into(model, &mut data.ws, q, v, a, temperature, pass, data.tau.as_mut_slice(), parts);
+    if pass.separate {
+        let b = &mut data.breakdown;
+        for (i, p) in data.parts.iter().enumerate() {
+            b.rigid_body[i] = p[0];
+            b.buoyancy[i] = p[1];
+            b.drag[i] = p[2];
+            b.added_mass[i] = p[3];
+            b.rotor[i] = p[4];
+            b.friction[i] = p[5];
         }
     }
 }
@@ -335,88 +212,18 @@ pub fn generalized_gravity<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> 
     Ok(&data.gravity_torque)
 }
 
-/// Congruence X_iᵀ I X_i: a (linear, angular) spatial inertia of frame i expressed in its
-/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent.
-#[inline]
-fn inertia_to_parent(inertia: &Matrix6<f64>, r: &Matrix3<f64>, p: &Vector3<f64>) -> Matrix6<f64> {
-    let rt = r.transpose();
-    let a = r * inertia.fixed_view::<3, 3>(0, 0) * rt;
-    let b = r * inertia.fixed_view::<3, 3>(0, 3) * rt;
-    let c = r * inertia.fixed_view::<3, 3>(3, 3) * rt;
-    let px = skew(p);
-    let pa_bt = px * a + b.transpose();
-    let mut out = Matrix6::zeros();
-    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
-    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(b - a * px));
-    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&pa_bt);
-    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&(c + px * b - pa_bt * px));
-    out
-}
-
-/// Composite-rigid-body algorithm after [`joint_rotations`]: writes `data.mass_matrix`.
+/// Composite-rigid-body algorithm after the joint rotations of the last pass: `data.mass_matrix`.
 pub(crate) fn crba_after_kinematics(model: &Model, data: &mut Data) {
-    let n = model.dof();
-    for i in 0..n {
-        data.composite[i] = model.rigid_inertia[i];
-        if model.effects.added_mass {
-            // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
-            data.composite[i] += model.added_mass_inertia[i];
-        }
-    }
-    for i in (1..n).rev() {
-        let child = inertia_to_parent(&data.composite[i], &data.rotation[i], &model.joints[i].placement_translation);
-        data.composite[i - 1] += child;
-    }
-    for i in 0..n {
-        let axis = model.joints[i].axis;
-        let ic = &data.composite[i];
-        let mut f = ic.fixed_view::<3, 3>(0, 3) * axis;
-        let mut m = ic.fixed_view::<3, 3>(3, 3) * axis;
-        // Rotor inertia on the diagonal, eqs. (13), (33).
-        data.mass_matrix[(i, i)] = axis.dot(&m) + model.joints[i].armature;
-        for j in (1..=i).rev() {
-            let r = data.rotation[j];
-            let fp = r * f;
-            m = r * m + model.joints[j].placement_translation.cross(&fp);
-            f = fp;
-            let mji = model.joints[j - 1].axis.dot(&m);
-            data.mass_matrix[(j - 1, i)] = mji;
-            data.mass_matrix[(i, j - 1)] = mji;
-        }
-    }
+    kernel::crba_into(model, &mut data.ws, data.mass_matrix.as_mut_slice());
 }
 
 /// Joint-space mass matrix M_RB(q) + M_A(q) + diag(I_motor) (kg·m², dof × dof) by the
 /// composite-rigid-body algorithm, into `data.mass_matrix`.
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DMatrix<f64>> {
     check_vec("q", q, model.dof())?;
-    joint_rotations(model, data, q);
+    kernel::joint_rotations(model, &mut data.ws, q);
     crba_after_kinematics(model, data);
     Ok(&data.mass_matrix)
-}
-
-/// Solve (M + diag(extra_diag)) x = rhs in place, M = `data.mass_matrix`, factorising a copy
-/// in `data.factor` (Cholesky), without allocating.
-pub(crate) fn spd_solve(data: &mut Data, extra_diag: Option<&[f64]>, rhs: &mut DVector<f64>) -> Result<()> {
-    data.factor.copy_from(&data.mass_matrix);
-    if let Some(d) = extra_diag {
-        for (i, di) in d.iter().enumerate() {
-            data.factor[(i, i)] += di;
-        }
-    }
-    let m = std::mem::replace(&mut data.factor, DMatrix::zeros(0, 0));
-    match Cholesky::new(m) {
-        Some(ch) => {
-            ch.solve_mut(rhs);
-            data.factor = ch.unpack();
-            Ok(())
-        }
-        None => {
-            let n = rhs.len();
-            data.factor = DMatrix::zeros(n, n);
-            Err(crate::Error::NotPositiveDefinite { what: "mass matrix".into() })
-        }
-    }
 }
 
 /// Forward dynamics q̈ = M⁻¹(τ − n(q, q̇) − τ_f(q̇, K)) (rad/s²), into `data.ddq`.
@@ -424,13 +231,12 @@ pub fn forward_dynamics<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f
     check_qva(model, q, v, tau, "tau")?;
     nonlinear_effects(model, data, q, v, temperature)?;
     crba_after_kinematics(model, data);
-    let mut rhs = std::mem::replace(&mut data.ddq, DVector::zeros(0));
-    for i in 0..model.dof() {
-        rhs[i] = tau[i] - data.nle[i];
-    }
-    let r = spd_solve(data, None, &mut rhs);
-    data.ddq = rhs;
-    r?;
+    crate::with_dof!(model.dof(), N => {
+        let m = SMatrix::<f64, N, N>::from_column_slice(data.mass_matrix.as_slice());
+        let mut rhs = SVector::<f64, N>::from_fn(|i, _| tau[i] - data.nle[i]);
+        kernel::spd_solve(&m, None, &mut rhs)?;
+        data.ddq.copy_from_slice(rhs.as_slice());
+    });
     Ok(&data.ddq)
 }
 

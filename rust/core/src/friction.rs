@@ -5,6 +5,8 @@
 //! at rest; above |q̇| = `linear_above` the power law continues linearly (C¹), so that an
 //! exploring agent cannot reach absurd torques.
 
+use crate::scalar::{c, Real};
+
 /// How the viscous power is taken.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -97,26 +99,36 @@ impl Friction {
     }
 
     /// The viscous shape g(|q̇|) = |q̇|^δ (or normalised), with its derivative, continued
-    /// linearly (C¹) above `linear_above`.
+    /// linearly (C¹) above `linear_above`. Generic over the scalar (f64, dual numbers); the
+    /// branches test real values.
     #[inline]
-    fn shape(&self, speed: f64, delta: f64) -> (f64, f64) {
-        let scale = match self.law {
+    fn shape<T: Real>(&self, speed: T, delta: T) -> (T, T) {
+        let scale: T = c(match self.law {
             FrictionLaw::Literal => 1.0,
             FrictionLaw::Normalized { omega_ref } => 1.0 / omega_ref,
-        };
-        let power = |x: f64| -> (f64, f64) {
+        });
+        let one = T::one();
+        let power = |x: T| -> (T, T) {
             let xs = x * scale;
-            if xs <= 0.0 {
-                return (0.0, if delta < 1.0 { f64::MAX.sqrt() } else if delta == 1.0 { scale } else { 0.0 });
+            if xs <= T::zero() {
+                let d0 = if delta < one {
+                    c(f64::MAX.sqrt())
+                } else if delta == one {
+                    scale
+                } else {
+                    T::zero()
+                };
+                return (T::zero(), d0);
             }
             let p = xs.powf(delta);
             (p, delta * p / xs * scale)
         };
-        if speed <= self.linear_above {
+        let lin: T = c(self.linear_above);
+        if speed <= lin {
             power(speed)
         } else {
-            let (g0, d0) = power(self.linear_above);
-            (g0 + d0 * (speed - self.linear_above), d0)
+            let (g0, d0) = power(lin);
+            (g0 + d0 * (speed - lin), d0)
         }
     }
 
@@ -124,22 +136,39 @@ impl Friction {
     /// for the semi-implicit integrator (docs/model.md §7).
     #[inline]
     pub fn torque_and_slope(&self, qd: f64, k: f64) -> (f64, f64) {
-        let (fc, fv, delta) = self.coefficients(k);
+        self.torque_and_slope_t(qd, k)
+    }
+
+    /// [`Friction::torque_and_slope`] for any scalar type (f64, dual numbers for exact
+    /// derivatives): eq. (14) with (15)–(17); tanh(q̇/ε) for sgn, the linear continuation above
+    /// `linear_above`. The slope is clamped at 0 from below.
+    #[inline]
+    pub fn torque_and_slope_t<T: Real>(&self, qd: T, k: T) -> (T, T) {
+        let fc = c::<T>(self.coulomb[0]) + c::<T>(self.coulomb[1]) * k;
+        let fv = c::<T>(self.viscous[0]) + c::<T>(self.viscous[1]) * k;
+        let delta = c::<T>(self.exponent[0]) + c::<T>(self.exponent[1]) * k;
         let speed = qd.abs();
         let (g, dg) = self.shape(speed, delta);
         let level = fc + fv * g;
-        let t = (qd / self.epsilon).tanh();
-        let sech2 = 1.0 - t * t;
+        let eps: T = c(self.epsilon);
+        let t = (qd / eps).tanh();
+        let sech2 = T::one() - t * t;
         let tau = level * t;
         // d/dq̇ [level(|q̇|) tanh(q̇/ε)] = fv g'(|q̇|) sgn(q̇) tanh + level sech²/ε
-        let slope = fv * dg * t.abs() + level * sech2 / self.epsilon;
-        (tau, slope.max(0.0))
+        let slope = fv * dg * t.abs() + level * sech2 / eps;
+        (tau, slope.max(T::zero()))
     }
 
     /// Friction torque τ_f(q̇, K) (N·m), eq. (14).
     #[inline]
     pub fn torque(&self, qd: f64, k: f64) -> f64 {
         self.torque_and_slope(qd, k).0
+    }
+
+    /// [`Friction::torque`] for any scalar type.
+    #[inline]
+    pub fn torque_t<T: Real>(&self, qd: T, k: T) -> T {
+        self.torque_and_slope_t(qd, k).0
     }
 }
 

@@ -18,19 +18,23 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 pub mod config;
+pub mod derivatives;
 pub mod disturbance;
 pub mod dynamics;
 pub mod error;
 pub mod friction;
 pub mod hydro;
 pub mod ident;
+pub mod kernel;
 pub mod control;
 pub mod model;
 pub mod observation;
+pub mod scalar;
 pub mod sim;
 pub mod trajectory;
 pub mod urdf;
 
+pub use derivatives::{forward_dynamics_derivatives, inverse_dynamics_derivatives, step_derivatives};
 pub use config::{model_from_file, model_from_toml_str, paper_model};
 pub use disturbance::{Disturbance, DisturbanceComponent, DisturbanceKind, TemperatureSchedule};
 pub use dynamics::{crba, forward_dynamics, forward_kinematics, rnea_breakdown, generalized_gravity, mechanical_energy, nonlinear_effects, rnea, Breakdown, Data};

@@ -6,10 +6,11 @@
 //! q̇_{k+1} = q̇_k + Δq̇; q_{k+1} = q_k + h q̇_{k+1}.
 
 use crate::disturbance::{Disturbance, DisturbanceState, TemperatureSchedule};
-use crate::dynamics::{crba_after_kinematics, rnea_pass, spd_solve, Breakdown, Data, Pass};
+use crate::dynamics::{rnea_pass, Breakdown, Data};
 use crate::error::{check_vec, Error, Result};
+use crate::kernel::{self, Pass, StepOut};
 use crate::model::{Effects, Model};
-use nalgebra::DVector;
+use nalgebra::{DVector, SMatrix, SVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
@@ -85,9 +86,6 @@ pub struct Simulator {
     pub integrator: Integrator,
     /// The last step's record.
     pub last: StepRecord,
-    slope: Vec<f64>,
-    rhs: DVector<f64>,
-    k: [DVector<f64>; 4],
 }
 
 impl Simulator {
@@ -123,9 +121,6 @@ impl Simulator {
                 qd_prev: z(),
                 ..Default::default()
             },
-            slope: z(),
-            rhs: DVector::zeros(n),
-            k: [DVector::zeros(n), DVector::zeros(n), DVector::zeros(n), DVector::zeros(n)],
         }
     }
 
@@ -220,81 +215,59 @@ impl Simulator {
     }
 
     fn semi_implicit(&mut self, kelvin: f64) -> Result<()> {
-        let model = &*self.model;
-        let n = model.dof();
-        let h = model.dt;
-        let no_friction = Effects { friction: false, ..model.effects };
-        let zeros = std::mem::take(&mut self.data.zeros);
-        // n(q, q̇): Coriolis, net weight, drag, added-mass velocity terms (friction apart).
-        rnea_pass(model, &mut self.data, self.state.q.as_slice(), self.state.qd.as_slice(), &zeros, kelvin, Pass {
-            effects: no_friction,
-            gravity: true,
-            separate: false,
-        });
-        self.data.zeros = zeros;
-        crba_after_kinematics(model, &mut self.data);
-        for i in 0..n {
-            let (tf, slope) = if model.effects.friction {
-                model.joints[i].friction.torque_and_slope(self.state.qd[i], kelvin)
-            } else {
-                (0.0, 0.0)
-            };
-            self.last.friction[i] = tf;
-            self.slope[i] = h * slope;
-            self.rhs[i] = h * (self.last.tau_applied[i] + self.last.disturbance[i] - self.data.tau[i] - tf);
-        }
-        let mut rhs = std::mem::replace(&mut self.rhs, DVector::zeros(0));
-        let r = spd_solve(&mut self.data, Some(&self.slope), &mut rhs);
-        for i in 0..n {
-            let dv = rhs[i];
-            self.last.friction[i] += self.slope[i] / h * dv;
-            self.last.qdd[i] = dv / h;
-            self.state.qd[i] += dv;
-            self.state.q[i] += h * self.state.qd[i];
-        }
-        self.rhs = rhs;
-        r
+        crate::with_dof!(self.model.dof(), N => self.semi_implicit_n::<N>(kelvin))
     }
 
-    fn accel(&mut self, q: &DVector<f64>, v: &DVector<f64>, kelvin: f64, out: usize) -> Result<()> {
-        let model = &*self.model;
-        let zeros = std::mem::take(&mut self.data.zeros);
-        rnea_pass(model, &mut self.data, q.as_slice(), v.as_slice(), &zeros, kelvin, Pass {
-            effects: model.effects,
-            gravity: true,
-            separate: false,
-        });
-        self.data.zeros = zeros;
-        crba_after_kinematics(model, &mut self.data);
-        let mut rhs = std::mem::replace(&mut self.k[out], DVector::zeros(0));
-        for i in 0..model.dof() {
-            rhs[i] = self.last.tau_applied[i] + self.last.disturbance[i] - self.data.tau[i];
-        }
-        let r = spd_solve(&mut self.data, None, &mut rhs);
-        self.k[out] = rhs;
+    /// The semi-implicit step on fixed-size joint-space arrays ([`kernel::semi_implicit`]).
+    /// Leaves n(q_k, q̇_k) (friction apart) in `data.tau` and M(q_k) in `data.mass_matrix`.
+    fn semi_implicit_n<const N: usize>(&mut self, kelvin: f64) -> Result<()> {
+        let q = SVector::<f64, N>::from_column_slice(self.state.q.as_slice());
+        let qd = SVector::<f64, N>::from_column_slice(self.state.qd.as_slice());
+        let u = SVector::<f64, N>::from_fn(|i, _| self.last.tau_applied[i] + self.last.disturbance[i]);
+        let mut out = StepOut::<f64, N>::default();
+        let r = kernel::semi_implicit(&self.model, &mut self.data.ws, &q, &qd, &u, kelvin, &mut out);
+        self.state.q.copy_from_slice(out.q.as_slice());
+        self.state.qd.copy_from_slice(out.qd.as_slice());
+        self.last.friction.copy_from_slice(out.friction.as_slice());
+        self.last.qdd.copy_from_slice(out.qdd.as_slice());
+        self.data.tau.copy_from_slice(out.bias.as_slice());
+        self.data.mass_matrix.copy_from_slice(out.mass.as_slice());
         r
     }
 
     fn rk4(&mut self, kelvin: f64) -> Result<()> {
-        // Stage states reuse `rhs` and a copy of q; RK4 is an analysis option, not the hot path.
-        let h = self.model.dt;
-        let q0 = self.state.q.clone();
-        let v0 = self.state.qd.clone();
-        self.accel(&q0, &v0, kelvin, 0)?;
-        let (q1, v1) = (&q0 + &v0 * (h / 2.0), &v0 + &self.k[0] * (h / 2.0));
-        self.accel(&q1, &v1, kelvin, 1)?;
-        let (q2, v2) = (&q0 + &v1 * (h / 2.0), &v0 + &self.k[1] * (h / 2.0));
-        self.accel(&q2, &v2, kelvin, 2)?;
-        let (q3, v3) = (&q0 + &v2 * h, &v0 + &self.k[2] * h);
-        self.accel(&q3, &v3, kelvin, 3)?;
-        let dq = (&v0 + &v1 * 2.0 + &v2 * 2.0 + &v3) * (h / 6.0);
-        let acc = (&self.k[0] + &self.k[1] * 2.0 + &self.k[2] * 2.0 + &self.k[3]) / 6.0;
-        self.state.q = q0 + dq;
-        self.state.qd = v0 + &acc * h;
-        for i in 0..self.model.dof() {
+        crate::with_dof!(self.model.dof(), N => self.rk4_n::<N>(kelvin))
+    }
+
+    /// Classical RK4 on q̈ = M⁻¹(u − n − τ_f) with every effect, fixed-size.
+    fn rk4_n<const N: usize>(&mut self, kelvin: f64) -> Result<()> {
+        let model = &*self.model;
+        let h = model.dt;
+        let u = SVector::<f64, N>::from_fn(|i, _| self.last.tau_applied[i] + self.last.disturbance[i]);
+        let ws = &mut self.data.ws;
+        let mut mass = SMatrix::<f64, N, N>::zeros();
+        let mut accel = |q: &SVector<f64, N>, v: &SVector<f64, N>| -> Result<SVector<f64, N>> {
+            let mut ddq = SVector::zeros();
+            kernel::forward_dynamics(model, ws, q, v, &u, kelvin, &mut mass, &mut ddq)?;
+            Ok(ddq)
+        };
+        let q0 = SVector::<f64, N>::from_column_slice(self.state.q.as_slice());
+        let v0 = SVector::<f64, N>::from_column_slice(self.state.qd.as_slice());
+        let k0 = accel(&q0, &v0)?;
+        let (q1, v1) = (q0 + v0 * (h / 2.0), v0 + k0 * (h / 2.0));
+        let k1 = accel(&q1, &v1)?;
+        let (q2, v2) = (q0 + v1 * (h / 2.0), v0 + k1 * (h / 2.0));
+        let k2 = accel(&q2, &v2)?;
+        let (q3, v3) = (q0 + v2 * h, v0 + k2 * h);
+        let k3 = accel(&q3, &v3)?;
+        let dq = (v0 + v1 * 2.0 + v2 * 2.0 + v3) * (h / 6.0);
+        let acc = (k0 + k1 * 2.0 + k2 * 2.0 + k3) / 6.0;
+        self.state.q.copy_from_slice((q0 + dq).as_slice());
+        self.state.qd.copy_from_slice((v0 + acc * h).as_slice());
+        for i in 0..N {
             self.last.qdd[i] = acc[i];
-            self.last.friction[i] = if self.model.effects.friction {
-                self.model.joints[i].friction.torque(self.last.qd_prev[i], kelvin)
+            self.last.friction[i] = if model.effects.friction {
+                model.joints[i].friction.torque(self.last.qd_prev[i], kelvin)
             } else {
                 0.0
             };

@@ -3,6 +3,7 @@
 
 mod control;
 mod convert;
+mod deriv;
 mod env;
 mod errors;
 
@@ -346,6 +347,72 @@ impl ArmModel {
         let mut d = self.data();
         let a = core::forward_dynamics(&self.model, &mut d, &bq[..n], &bv[..n], &bt[..n], t).map_err(to_py)?;
         Ok(PyArray1::from_slice(py, a.as_slice()))
+    }
+
+    /// Exact derivatives of inverse_dynamics (every effect, friction slope included):
+    /// (∂τ/∂q, ∂τ/∂q̇, ∂τ/∂q̈), each (dof, dof), or (N, dof, dof) for (N, dof) inputs.
+    #[pyo3(signature = (q, qd, qdd, temperature = 25.0))]
+    fn inverse_dynamics_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
+        temperature: f64,
+    ) -> PyResult<deriv::Jac3<'py>> {
+        let n = self.model.dof();
+        let t = Self::temp(temperature)?;
+        let (args, batch) = deriv::args3([(q, "q"), (qd, "qd"), (qdd, "qdd")], n)?;
+        let model = &*self.model;
+        let [a, b, c] = deriv::run(py, n, args, batch, [&[n, n], &[n, n], &[n, n]], |x, y, z, o| {
+            let [o0, o1, o2] = o;
+            core::derivatives::inverse_dynamics_derivatives_into(model, x, y, z, t, o0, o1, o2)
+        })?;
+        Ok((a, b, c))
+    }
+
+    /// Exact derivatives of forward_dynamics: (∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ), each (dof, dof), or
+    /// (N, dof, dof) for (N, dof) inputs.
+    #[pyo3(signature = (q, qd, tau, temperature = 25.0))]
+    fn forward_dynamics_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        temperature: f64,
+    ) -> PyResult<deriv::Jac3<'py>> {
+        let n = self.model.dof();
+        let t = Self::temp(temperature)?;
+        let (args, batch) = deriv::args3([(q, "q"), (qd, "qd"), (tau, "tau")], n)?;
+        let model = &*self.model;
+        let [_, a, b, c] = deriv::run(py, n, args, batch, [&[n], &[n, n], &[n, n], &[n, n]], |x, y, z, o| {
+            let [a, o0, o1, o2] = o;
+            core::derivatives::forward_dynamics_derivatives_into(model, x, y, z, t, a, o0, o1, o2)
+        })?;
+        Ok((a, b, c))
+    }
+
+    /// Jacobians of one semi-implicit step x' = f(x, τ), x = (q, q̇), disturbance zero, torque
+    /// clipped: (∂x'/∂x (2·dof, 2·dof), ∂x'/∂τ (2·dof, dof)), with a leading N for (N, dof) inputs.
+    #[pyo3(signature = (q, qd, tau, temperature = 25.0))]
+    fn step_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        temperature: f64,
+    ) -> PyResult<deriv::Jac2<'py>> {
+        let n = self.model.dof();
+        let t = Self::temp(temperature)?;
+        let (args, batch) = deriv::args3([(q, "q"), (qd, "qd"), (tau, "tau")], n)?;
+        let model = &*self.model;
+        let [_, a, b] = deriv::run(py, n, args, batch, [&[2 * n], &[2 * n, 2 * n], &[2 * n, n]], |x, y, z, o| {
+            let [x1, a, b] = o;
+            core::derivatives::step_derivatives_into(model, x, y, z, t, x1, a, b)
+        })?;
+        Ok((a, b))
     }
 
     /// Mechanical energy ½ q̇ᵀM q̇ + V_net(q) (J), added and rotor inertia included.
@@ -736,6 +803,24 @@ impl Simulator {
     #[getter]
     fn model(&self, py: Python<'_>) -> Py<ArmModel> {
         self.model_obj.clone_ref(py)
+    }
+    /// Jacobians of the next step from the current state and temperature under torque `tau`
+    /// (disturbance zero): (∂x'/∂x (2·dof, 2·dof), ∂x'/∂τ (2·dof, dof)), x = (q, q̇).
+    fn step_derivatives<'py>(&self, py: Python<'py>, tau: &Bound<'py, PyAny>) -> PyResult<deriv::Jac2<'py>> {
+        if self.sim.integrator != core::Integrator::SemiImplicitEuler {
+            return Err(invalid("integrator", "\"rk4\"".into(), "the semi-implicit integrator for step_derivatives"));
+        }
+        let n = self.sim.model.dof();
+        let mut bt = buf();
+        read_into(tau, "tau", n, &mut bt)?;
+        let t = self.sim.temperature.at(self.sim.state.time);
+        let (q, v) = (self.sim.state.q.as_slice().to_vec(), self.sim.state.qd.as_slice().to_vec());
+        let model = &*self.sim.model;
+        let [_, a, b] = deriv::run(py, n, [q, v, bt[..n].to_vec()], None, [&[2 * n], &[2 * n, 2 * n], &[2 * n, n]], |x, y, z, o| {
+            let [x1, a, b] = o;
+            core::derivatives::step_derivatives_into(model, x, y, z, t, x1, a, b)
+        })?;
+        Ok((a, b))
     }
     /// The last step's torques by effect (dict of arrays, N·m): they sum to the applied
     /// torque plus the disturbance.

@@ -1,0 +1,315 @@
+//! Exact first derivatives of the dynamics by forward-mode automatic differentiation through
+//! the scalar-generic core ([`crate::kernel`]) with the `num-dual` crate's vector dual numbers
+//! (`DualSVec64<W>`, W = 6 for arms up to 6 DOF, else 12): exact to rounding, not finite
+//! differences.
+//!
+//! Every effect of the model is differentiated: rigid body, rotor inertia, friction (eqs.
+//! (14)–(17): the temperature-dependent slope, the tanh regularisation, the linear continuation
+//! above `linear_above`), Morison drag, Kirchhoff added mass and buoyancy (docs/model.md §4–§6).
+//!
+//! - [`inverse_dynamics_derivatives`]: ∂τ/∂q, ∂τ/∂q̇ by dual passes through the RNEA; ∂τ/∂q̈ = M(q)
+//!   (the RNEA is linear in q̈; M by the CRBA).
+//! - [`forward_dynamics_derivatives`]: with q̈ = FD(q, q̇, τ), ∂q̈/∂(q, q̇) = −M⁻¹ ∂RNEA/∂(q, q̇)
+//!   at that q̈, ∂q̈/∂τ = M⁻¹ (Carpentier & Mansard, RSS 2018): the dual passes go through the
+//!   RNEA only.
+//! - [`step_derivatives`]: the Jacobians of one semi-implicit step x_{k+1} = f(x_k, u_k),
+//!   x = (q, q̇), by implicit differentiation of the step's linear system with the RNEA's dual
+//!   passes (the derivative of the implicit friction slope included), with the torque clipping
+//!   of docs/model.md §7 (∂/∂τ_j = 0 for a clipped command) and the disturbance held at zero.
+//!
+//! The friction kink: τ_f is smooth at q̇ = 0 (tanh) and C¹ at |q̇| = `linear_above`; the
+//! derivatives are those of the branch the value takes (at exactly |q̇| = `linear_above` the
+//! power-law side; at |q̇| = 0 the power law contributes its one-sided derivative).
+//!
+//! Matrices are written row-major (row i = ∂ of output i), dof × dof, as numpy wants them.
+
+use crate::error::{check_vec, Error, Result};
+use crate::kernel::{self, Pass, StepOut, Workspace};
+use crate::model::{Effects, Model};
+use nalgebra::{Cholesky, DMatrix, SMatrix, SVector};
+use num_dual::DualSVec64;
+
+type Dual<const W: usize> = DualSVec64<W>;
+const MAX: usize = crate::model::MAX_DOF;
+
+/// Run `$body` with the dual width `$W` (6 for arms up to 6 DOF, 12 up to [`MAX_DOF`]): the
+/// heavy dual-number code is compiled twice, not once per dof.
+///
+/// [`MAX_DOF`]: crate::model::MAX_DOF
+macro_rules! with_width {
+    ($n:expr, $W:ident => $body:expr) => {
+        if $n <= 6 {
+            const $W: usize = 6;
+            $body
+        } else {
+            const $W: usize = 12;
+            $body
+        }
+    };
+}
+
+/// x (length n ≤ W) as duals; with `seed`, x_i carries the unit derivative e_i.
+#[inline]
+fn duals<const W: usize>(x: &[f64], seed: bool) -> [Dual<W>; MAX] {
+    std::array::from_fn(|i| {
+        let d = Dual::<W>::from_re(x.get(i).copied().unwrap_or(0.0));
+        if seed && i < x.len() {
+            d.derivative(i)
+        } else {
+            d
+        }
+    })
+}
+
+/// out[i·n + k] = ∂y_i/∂x_k (row-major n × n) from the derivative parts.
+#[inline]
+fn jacobian<const W: usize>(y: &[Dual<W>], n: usize, out: &mut [f64]) {
+    for i in 0..n {
+        match &y[i].eps.0 {
+            Some(e) => {
+                for k in 0..n {
+                    out[i * n + k] = e[k];
+                }
+            }
+            None => out[i * n..(i + 1) * n].fill(0.0),
+        }
+    }
+}
+
+fn check_t(t: f64) -> Result<()> {
+    if !t.is_finite() {
+        return Err(Error::NonFinite { name: "temperature".into(), index: 0, value: t });
+    }
+    Ok(())
+}
+
+fn check_out(outs: &[(&str, &[f64])], len: usize) -> Result<()> {
+    for (name, o) in outs {
+        if o.len() != len {
+            return Err(Error::SizeMismatch { name: (*name).into(), expected: len, got: o.len() });
+        }
+    }
+    Ok(())
+}
+
+/// ∂RNEA/∂q and ∂RNEA/∂q̇ (row-major n × n) at (q, q̇, q̈) for the effects `effects`: two dual
+/// passes through the generic RNEA.
+#[allow(clippy::too_many_arguments)]
+fn rnea_jacobians<const W: usize>(
+    model: &Model,
+    effects: Effects,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    temperature: f64,
+    dq: &mut [f64],
+    dv: &mut [f64],
+) {
+    let n = model.dof();
+    let mut ws = Workspace::<Dual<W>>::new(model);
+    let pass = Pass { effects, gravity: true, separate: false };
+    let ad = duals::<W>(a, false);
+    let t = Dual::<W>::from_re(temperature);
+    let mut tau = [Dual::<W>::from_re(0.0); MAX];
+    let (qs, vc) = (duals::<W>(q, true), duals::<W>(v, false));
+    kernel::rnea_into(model, &mut ws, &qs[..n], &vc[..n], &ad[..n], t, pass, &mut tau[..n], None);
+    jacobian(&tau[..n], n, dq);
+    let (qc, vs) = (duals::<W>(q, false), duals::<W>(v, true));
+    kernel::rnea_into(model, &mut ws, &qc[..n], &vs[..n], &ad[..n], t, pass, &mut tau[..n], None);
+    jacobian(&tau[..n], n, dv);
+}
+
+/// (∂τ/∂q, ∂τ/∂q̇, ∂τ/∂q̈) of the inverse dynamics τ = RNEA(q, q̇, q̈, K) with every effect of the
+/// model (N·m/rad, N·m·s/rad, kg·m²), each written row-major (dof × dof) into `dq`, `dv`, `da`.
+/// q (rad), qd (rad/s), qdd (rad/s²): length dof; temperature in °C.
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics_derivatives_into(
+    model: &Model,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    temperature: f64,
+    dq: &mut [f64],
+    dv: &mut [f64],
+    da: &mut [f64],
+) -> Result<()> {
+    let n = model.dof();
+    check_vec("q", q, n)?;
+    check_vec("qd", qd, n)?;
+    check_vec("qdd", qdd, n)?;
+    check_t(temperature)?;
+    check_out(&[("dtau_dq", &*dq), ("dtau_dqd", &*dv), ("dtau_dqdd", &*da)], n * n)?;
+    with_width!(n, W => rnea_jacobians::<W>(model, model.effects, q, qd, qdd, temperature, dq, dv));
+    // ∂τ/∂q̈ = M(q): the RNEA is linear in q̈.
+    let mut ws = Workspace::<f64>::new(model);
+    kernel::joint_rotations(model, &mut ws, q);
+    let mut m = [0.0; MAX * MAX];
+    kernel::crba_into(model, &mut ws, &mut m[..n * n]);
+    da.copy_from_slice(&m[..n * n]); // symmetric: row- and column-major agree
+    Ok(())
+}
+
+/// (∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ) of the forward dynamics q̈ = FD(q, q̇, τ, K) with every effect of the
+/// model (1/s², 1/s, 1/(kg·m²)), row-major dof × dof into `dq`, `dv`, `dtau`; also q̈ into `qdd`.
+#[allow(clippy::too_many_arguments)]
+pub fn forward_dynamics_derivatives_into(
+    model: &Model,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    temperature: f64,
+    qdd: &mut [f64],
+    dq: &mut [f64],
+    dv: &mut [f64],
+    dtau: &mut [f64],
+) -> Result<()> {
+    let n = model.dof();
+    check_vec("q", q, n)?;
+    check_vec("qd", qd, n)?;
+    check_vec("tau", tau, n)?;
+    check_t(temperature)?;
+    check_out(&[("qdd", &*qdd)], n)?;
+    check_out(&[("dqdd_dq", &*dq), ("dqdd_dqd", &*dv), ("dqdd_dtau", &*dtau)], n * n)?;
+    crate::with_dof!(n, N => {
+        let mut ws = Workspace::<f64>::new(model);
+        let (qv, vv, uv) = (SVector::<f64, N>::from_column_slice(q), SVector::<f64, N>::from_column_slice(qd), SVector::<f64, N>::from_column_slice(tau));
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut a = SVector::<f64, N>::zeros();
+        kernel::forward_dynamics(model, &mut ws, &qv, &vv, &uv, temperature, &mut m, &mut a)?;
+        qdd.copy_from_slice(a.as_slice());
+        with_width!(n, W => rnea_jacobians::<W>(model, model.effects, q, qd, a.as_slice(), temperature, dq, dv));
+        let ch = Cholesky::new(m).ok_or_else(|| Error::NotPositiveDefinite { what: "mass matrix".into() })?;
+        // ∂q̈/∂x = −M⁻¹ ∂RNEA/∂x.
+        for out in [dq, dv] {
+            let mut j = SMatrix::<f64, N, N>::from_row_slice(out);
+            ch.solve_mut(&mut j);
+            for i in 0..N {
+                for k in 0..N {
+                    out[i * N + k] = -j[(i, k)];
+                }
+            }
+        }
+        let minv = ch.inverse();
+        for i in 0..N {
+            for k in 0..N {
+                dtau[i * N + k] = minv[(i, k)];
+            }
+        }
+    });
+    Ok(())
+}
+
+/// Jacobians of one semi-implicit step (docs/model.md §7) x_{k+1} = f(x_k, u_k), x = (q, q̇),
+/// u = the commanded torque (clipped to ±τ_max inside f), the disturbance held at zero:
+/// `a` = ∂x_{k+1}/∂x_k (2·dof × 2·dof) and `b` = ∂x_{k+1}/∂u_k (2·dof × dof), row-major;
+/// `next` receives x_{k+1} = (q_{k+1}, q̇_{k+1}). temperature: the joint temperature K (°C)
+/// during the step.
+///
+/// By implicit differentiation of the step's equation R = h[RNEA_nf(q, q̇, Δ/h) + τ_f(q̇) +
+/// S(q̇)Δ − clip(u)] = 0 for Δ = Δq̇ (RNEA_nf: the RNEA without friction, S = ∂τ_f/∂q̇ the
+/// implicit slope): ∂Δ/∂x = −(M + h·S)⁻¹ ∂R/∂x, with ∂RNEA_nf/∂(q, q̇) by dual passes and the
+/// friction terms τ_f′ and S′ by a scalar dual number per joint.
+#[allow(clippy::too_many_arguments)]
+pub fn step_derivatives_into(
+    model: &Model,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    temperature: f64,
+    next: &mut [f64],
+    a: &mut [f64],
+    b: &mut [f64],
+) -> Result<()> {
+    let n = model.dof();
+    check_vec("q", q, n)?;
+    check_vec("qd", qd, n)?;
+    check_vec("tau", tau, n)?;
+    check_t(temperature)?;
+    check_out(&[("next", &*next)], 2 * n)?;
+    check_out(&[("a", &*a)], 4 * n * n)?;
+    check_out(&[("b", &*b)], 2 * n * n)?;
+    let h = model.dt;
+    crate::with_dof!(n, N => {
+        // The step itself (f64), as the simulator takes it.
+        let mut ws = Workspace::<f64>::new(model);
+        let u = SVector::<f64, N>::from_fn(|i, _| {
+            let lim = model.joints[i].torque_limit;
+            tau[i].clamp(-lim, lim)
+        });
+        let (qv, vv) = (SVector::<f64, N>::from_column_slice(q), SVector::<f64, N>::from_column_slice(qd));
+        let mut out = StepOut::<f64, N>::default();
+        kernel::semi_implicit(model, &mut ws, &qv, &vv, &u, temperature, &mut out)?;
+        let dvel = out.qdd * h; // Δq̇
+        // ∂RNEA_nf/∂(q, q̇) at q̈ = Δq̇/h.
+        let (mut jq, mut jv) = ([0.0; MAX * MAX], [0.0; MAX * MAX]);
+        let nf = Effects { friction: false, ..model.effects };
+        with_width!(n, W => rnea_jacobians::<W>(model, nf, q, qd, out.qdd.as_slice(), temperature, &mut jq[..n * n], &mut jv[..n * n]));
+        // Friction: τ_f′(q̇) + S′(q̇)Δ on the diagonal of ∂R/∂q̇ (S′: derivative of the slope).
+        let mut slope = SVector::<f64, N>::zeros();
+        for i in 0..N {
+            if model.effects.friction {
+                let x = num_dual::Dual64::from_re(qd[i]).derivative();
+                let (tf, s) = model.joints[i].friction.torque_and_slope_t(x, num_dual::Dual64::from_re(temperature));
+                slope[i] = h * s.re;
+                jv[i * N + i] += tf.eps + s.eps * dvel[i];
+            }
+        }
+        let mut am = out.mass;
+        for i in 0..N {
+            am[(i, i)] += slope[i];
+        }
+        let ch = Cholesky::new(am).ok_or_else(|| Error::NotPositiveDefinite { what: "mass matrix".into() })?;
+        // ∂Δ/∂q = −h A⁻¹ J_q, ∂Δ/∂q̇ = −h A⁻¹ (J_v + D), ∂Δ/∂u = h A⁻¹ diag(clip′).
+        let mut dd_q = SMatrix::<f64, N, N>::from_row_slice(&jq[..N * N]) * (-h);
+        let mut dd_v = SMatrix::<f64, N, N>::from_row_slice(&jv[..N * N]) * (-h);
+        let mut dd_u = SMatrix::<f64, N, N>::from_fn(|i, k| if i == k && tau[i].abs() <= model.joints[i].torque_limit { h } else { 0.0 });
+        ch.solve_mut(&mut dd_q);
+        ch.solve_mut(&mut dd_v);
+        ch.solve_mut(&mut dd_u);
+        let w = 2 * N;
+        for i in 0..N {
+            next[i] = out.q[i];
+            next[N + i] = out.qd[i];
+            for k in 0..N {
+                let eye = if i == k { 1.0 } else { 0.0 };
+                // q̇' = q̇ + Δ; q' = q + h q̇'.
+                let (vq, vv_, vu) = (dd_q[(i, k)], eye + dd_v[(i, k)], dd_u[(i, k)]);
+                a[(N + i) * w + k] = vq;
+                a[(N + i) * w + N + k] = vv_;
+                b[(N + i) * N + k] = vu;
+                a[i * w + k] = eye + h * vq;
+                a[i * w + N + k] = h * vv_;
+                b[i * N + k] = h * vu;
+            }
+        }
+    });
+    Ok(())
+}
+
+/// Dense-matrix convenience form of [`inverse_dynamics_derivatives_into`]: (∂τ/∂q, ∂τ/∂q̇, ∂τ/∂q̈).
+pub fn inverse_dynamics_derivatives(model: &Model, q: &[f64], qd: &[f64], qdd: &[f64], temperature: f64) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+    let n = model.dof();
+    let (mut x, mut y, mut z) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+    inverse_dynamics_derivatives_into(model, q, qd, qdd, temperature, &mut x, &mut y, &mut z)?;
+    Ok((DMatrix::from_row_slice(n, n, &x), DMatrix::from_row_slice(n, n, &y), DMatrix::from_row_slice(n, n, &z)))
+}
+
+/// Dense-matrix convenience form of [`forward_dynamics_derivatives_into`]: (∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ).
+pub fn forward_dynamics_derivatives(model: &Model, q: &[f64], qd: &[f64], tau: &[f64], temperature: f64) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+    let n = model.dof();
+    let mut a = vec![0.0; n];
+    let (mut x, mut y, mut z) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+    forward_dynamics_derivatives_into(model, q, qd, tau, temperature, &mut a, &mut x, &mut y, &mut z)?;
+    Ok((DMatrix::from_row_slice(n, n, &x), DMatrix::from_row_slice(n, n, &y), DMatrix::from_row_slice(n, n, &z)))
+}
+
+/// Dense-matrix convenience form of [`step_derivatives_into`]: (x_{k+1}, ∂x_{k+1}/∂x_k, ∂x_{k+1}/∂u_k).
+pub fn step_derivatives(model: &Model, q: &[f64], qd: &[f64], tau: &[f64], temperature: f64) -> Result<(Vec<f64>, DMatrix<f64>, DMatrix<f64>)> {
+    let n = model.dof();
+    let (mut x, mut a, mut b) = (vec![0.0; 2 * n], vec![0.0; 4 * n * n], vec![0.0; 2 * n * n]);
+    step_derivatives_into(model, q, qd, tau, temperature, &mut x, &mut a, &mut b)?;
+    Ok((x, DMatrix::from_row_slice(2 * n, 2 * n, &a), DMatrix::from_row_slice(2 * n, n, &b)))
+}
+
+
+

@@ -1,0 +1,382 @@
+//! The dynamics algorithms written once, generic over the scalar [`Real`] (docs/model.md §2–§7):
+//! joint rotations, the recursive Newton–Euler pass with rotor, friction, Morison drag,
+//! Kirchhoff added mass and buoyancy ([`rnea_into`]), the composite-rigid-body mass matrix
+//! ([`crba_into`]) and the semi-implicit step of docs/model.md §7 ([`semi_implicit`]).
+//!
+//! `f64` instantiations are the simulator and the analysis functions of [`crate::dynamics`];
+//! dual-number instantiations give exact derivatives ([`crate::derivatives`]). Link-space
+//! quantities live in a [`Workspace`] allocated once per model; joint-space vectors and
+//! matrices are fixed-size (`SVector<T, N>`, `SMatrix<T, N, N>`, N = dof chosen at run time by
+//! a dispatch over 1..=12), so nothing is allocated per call.
+
+use crate::error::{Error, Result};
+use crate::hydro::skew;
+use crate::model::{Effects, Model};
+use crate::scalar::{c, c3, c33, c66, Real};
+use nalgebra::{Cholesky, Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+
+pub(crate) const RIGID: usize = 0;
+pub(crate) const BUOY: usize = 1;
+pub(crate) const DRAG: usize = 2;
+pub(crate) const ADDED: usize = 3;
+
+/// Link-space workspace of the generic algorithms (one entry per link), allocated once.
+#[derive(Debug, Clone)]
+pub struct Workspace<T: Real> {
+    /// ^{i−1}R_i of the last pass.
+    pub rotation: Vec<Matrix3<T>>,
+    force: Vec<[Vector3<T>; 4]>,
+    moment: Vec<[Vector3<T>; 4]>,
+    composite: Vec<Matrix6<T>>,
+}
+
+impl<T: Real> Workspace<T> {
+    /// Workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.dof();
+        Workspace {
+            rotation: vec![Matrix3::identity(); n],
+            force: vec![[Vector3::zeros(); 4]; n],
+            moment: vec![[Vector3::zeros(); 4]; n],
+            composite: vec![Matrix6::zeros(); n],
+        }
+    }
+}
+
+/// Options of the inverse-dynamics pass.
+#[derive(Clone, Copy, Debug)]
+pub struct Pass {
+    /// Effects included (friction, drag, added mass, buoyancy).
+    pub effects: Effects,
+    /// Include the weight (and buoyancy) forces.
+    pub gravity: bool,
+    /// Keep the effects apart (see [`rnea_into`]'s `parts`).
+    pub separate: bool,
+}
+
+/// Rotation by angle `q` about the unit `axis` (Rodrigues), for any scalar.
+#[inline]
+pub fn axis_rotation<T: Real>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
+    let (s, co) = q.sin_cos();
+    let (o, z) = (T::one(), T::zero());
+    if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
+        return Matrix3::new(co, -s, z, s, co, z, z, z, o);
+    }
+    let k: Matrix3<T> = c33(&skew(axis));
+    Matrix3::identity() + k * s + k * k * (o - co)
+}
+
+/// ^{i−1}R_i for every joint into `ws.rotation`.
+#[inline]
+pub fn joint_rotations<T: Real>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
+    for (i, j) in model.joints.iter().enumerate() {
+        ws.rotation[i] = c33::<T>(&j.placement_rotation) * axis_rotation(&j.axis, q[i]);
+    }
+}
+
+/// The recursive Newton–Euler pass with hydrodynamics, eqs. (1)–(13), (18)–(24), (33), for any
+/// effect selection: τ = M(q)q̈ + n(q, q̇) (+ τ_f(q̇, K) if friction is on) into `tau`. With
+/// `pass.separate`, `parts` receives [rigid body, buoyancy, drag, added mass, rotor, friction]
+/// per joint (they sum to `tau`). q, v, a, tau: length dof; sizes are the caller's duty.
+#[allow(clippy::too_many_arguments)]
+pub fn rnea_into<T: Real>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    q: &[T],
+    v: &[T],
+    a: &[T],
+    temperature: T,
+    pass: Pass,
+    tau: &mut [T],
+    mut parts: Option<&mut [[T; 6]]>,
+) {
+    let n = model.dof();
+    let eff = pass.effects;
+    let slot = |e: usize| if pass.separate { e } else { RIGID };
+    joint_rotations(model, ws, q);
+    // Forward recursion, eqs. (1)–(4): velocities and true accelerations of each frame; gravity
+    // and current are carried into each link frame alongside.
+    let z3 = Vector3::<T>::zeros();
+    let (mut w_p, mut v_p, mut al_p, mut a_p) = (z3, z3, z3, z3);
+    let (mut g_local, mut vc) = (c3::<T>(&model.gravity), c3::<T>(&model.current));
+    for i in 0..n {
+        let j = &model.joints[i];
+        let rt = ws.rotation[i].transpose();
+        let p = c3::<T>(&j.placement_translation);
+        let axis = c3::<T>(&j.axis);
+        let wq = axis * v[i];
+        let w_in = rt * w_p;
+        let w = w_in + wq;
+        let vel = rt * (v_p + w_p.cross(&p));
+        let al = rt * al_p + w_in.cross(&wq) + axis * a[i];
+        let acc = rt * (a_p + al_p.cross(&p) + w_p.cross(&w_p.cross(&p)));
+        g_local = rt * g_local;
+        vc = rt * vc;
+        (w_p, v_p, al_p, a_p) = (w, vel, al, acc);
+        // Loads the joints must supply for link i, eqs. (5)–(8), (18)–(24).
+        let l = &model.links[i];
+        let io = c33::<T>(&model.inertia_origin[i]);
+        let com = c3::<T>(&l.com);
+        let mass: T = c(l.mass);
+        let mut f = [z3; 4];
+        let mut m = [z3; 4];
+        // Rigid body about the frame origin, eqs. (7)–(8) moved from the COM to the origin.
+        f[RIGID] = (acc + al.cross(&com) + w.cross(&w.cross(&com))) * mass;
+        m[RIGID] = io * al + w.cross(&(io * w)) + com.cross(&acc) * mass;
+        if pass.gravity {
+            // Weight m g at the COM, eq. (6) without the base-acceleration trick (docs/model.md §5).
+            let weight = g_local * mass;
+            f[RIGID] -= weight;
+            m[RIGID] -= com.cross(&weight);
+            if eff.buoyancy {
+                // Buoyancy −(ρ_w/ρ_arm) m g at the COM, eq. (19).
+                let lift = -weight * c::<T>(model.water_density / l.density);
+                f[slot(BUOY)] -= lift;
+                m[slot(BUOY)] -= com.cross(&lift);
+            }
+        }
+        if let Some(cyl) = &l.cylinder {
+            if eff.drag {
+                // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
+                let k = 0.5 * model.water_density * cyl.drag_coefficient * cyl.diameter;
+                let cax = c3::<T>(&cyl.axis);
+                for (r, wk) in &model.strips[i] {
+                    let r = c3::<T>(r);
+                    let vk = vel + w.cross(&r) - vc;
+                    let u = vk - cax * cax.dot(&vk);
+                    let speed = u.norm();
+                    // |u| u is C¹ with zero derivative at u = 0 (where √ is not): skip the strip.
+                    if speed > T::zero() {
+                        let fk = u * (c::<T>(k * wk) * speed);
+                        f[slot(DRAG)] += fk;
+                        m[slot(DRAG)] += r.cross(&fk);
+                    }
+                }
+            }
+            if eff.added_mass {
+                // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), docs/model.md §6.
+                let lam = c66::<T>(&model.added_mass_inertia[i]);
+                let vr = vel - vc;
+                let nu = Vector6::new(vr.x, vr.y, vr.z, w.x, w.y, w.z);
+                let dv = acc - w.cross(&vr);
+                let dnu = Vector6::new(dv.x, dv.y, dv.z, al.x, al.y, al.z);
+                let h = lam * nu;
+                let hl = Vector3::new(h[0], h[1], h[2]);
+                let ha = Vector3::new(h[3], h[4], h[5]);
+                let fa = lam * dnu;
+                f[slot(ADDED)] += Vector3::new(fa[0], fa[1], fa[2]) + w.cross(&hl);
+                m[slot(ADDED)] += Vector3::new(fa[3], fa[4], fa[5]) + w.cross(&ha) + vr.cross(&hl);
+            }
+        }
+        ws.force[i] = f;
+        ws.moment[i] = m;
+    }
+    // Backward recursion, eqs. (9)–(11): forces to the parent, torque = axis · moment.
+    let slots = if pass.separate { 4 } else { 1 };
+    for i in (0..n.saturating_sub(1)).rev() {
+        let r = ws.rotation[i + 1];
+        let p = c3::<T>(&model.joints[i + 1].placement_translation);
+        for e in 0..slots {
+            let fc = r * ws.force[i + 1][e];
+            let mc = r * ws.moment[i + 1][e] + p.cross(&fc);
+            ws.force[i][e] += fc;
+            ws.moment[i][e] += mc;
+        }
+    }
+    for i in 0..n {
+        let j = &model.joints[i];
+        let axis = c3::<T>(&j.axis);
+        // Rotor inertia diag(I_motor) q̈, eqs. (13), (33); friction, eq. (14).
+        let rotor = c::<T>(j.armature) * a[i];
+        let fric = if eff.friction { j.friction.torque_t(v[i], temperature) } else { T::zero() };
+        let tq = |e: usize| axis.dot(&ws.moment[i][e]);
+        if pass.separate {
+            let (rb, bu, dr, ad) = (tq(RIGID), tq(BUOY), tq(DRAG), tq(ADDED));
+            if let Some(p) = parts.as_deref_mut() {
+                p[i] = [rb, bu, dr, ad, rotor, fric];
+            }
+            tau[i] = rb + bu + dr + ad + rotor + fric;
+        } else {
+            tau[i] = tq(RIGID) + rotor + fric;
+        }
+    }
+}
+
+/// [p]× m, column by column as cross products (the zero entries of [p]× skipped: the same
+/// sums as the full product, bit for bit).
+#[inline]
+fn skew_mul<T: Real>(p: &Vector3<T>, m: &Matrix3<T>) -> Matrix3<T> {
+    let (a, b, cc) = (p.cross(&m.column(0)), p.cross(&m.column(1)), p.cross(&m.column(2)));
+    Matrix3::from_columns(&[a, b, cc])
+}
+
+/// m [p]×, column by column (the zero entries of [p]× skipped).
+#[inline]
+fn mul_skew<T: Real>(m: &Matrix3<T>, p: &Vector3<T>) -> Matrix3<T> {
+    let (c0, c1, c2) = (m.column(0), m.column(1), m.column(2));
+    Matrix3::from_columns(&[c1 * p.z - c2 * p.y, c2 * p.x - c0 * p.z, c0 * p.y - c1 * p.x])
+}
+
+/// Congruence X_iᵀ I X_i: a (linear, angular) spatial inertia of frame i expressed in its
+/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent.
+#[inline]
+fn inertia_to_parent<T: Real>(inertia: &Matrix6<T>, r: &Matrix3<T>, p: &Vector3<f64>) -> Matrix6<T> {
+    let rt = r.transpose();
+    let a = r * inertia.fixed_view::<3, 3>(0, 0) * rt;
+    let b = r * inertia.fixed_view::<3, 3>(0, 3) * rt;
+    let cc = r * inertia.fixed_view::<3, 3>(3, 3) * rt;
+    let p = c3::<T>(p);
+    let pa_bt = skew_mul(&p, &a) + b.transpose();
+    let mut out = Matrix6::zeros();
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
+    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(b - mul_skew(&a, &p)));
+    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&pa_bt);
+    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
+    out
+}
+
+/// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
+/// matrix M_RB(q) + M_A(q) + diag(I_motor) (kg·m²) into `mass`, column-major dof × dof.
+pub fn crba_into<T: Real>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
+    let n = model.dof();
+    for i in 0..n {
+        ws.composite[i] = c66(&model.rigid_inertia[i]);
+        if model.effects.added_mass {
+            // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
+            ws.composite[i] += c66::<T>(&model.added_mass_inertia[i]);
+        }
+    }
+    for i in (1..n).rev() {
+        let child = inertia_to_parent(&ws.composite[i], &ws.rotation[i], &model.joints[i].placement_translation);
+        ws.composite[i - 1] += child;
+    }
+    for i in 0..n {
+        let axis = c3::<T>(&model.joints[i].axis);
+        let ic = &ws.composite[i];
+        let mut f = ic.fixed_view::<3, 3>(0, 3) * axis;
+        let mut m = ic.fixed_view::<3, 3>(3, 3) * axis;
+        // Rotor inertia on the diagonal, eqs. (13), (33).
+        mass[i + i * n] = axis.dot(&m) + c::<T>(model.joints[i].armature);
+        for j in (1..=i).rev() {
+            let r = ws.rotation[j];
+            let fp = r * f;
+            m = r * m + c3::<T>(&model.joints[j].placement_translation).cross(&fp);
+            f = fp;
+            let mji = c3::<T>(&model.joints[j - 1].axis).dot(&m);
+            mass[(j - 1) + i * n] = mji;
+            mass[i + (j - 1) * n] = mji;
+        }
+    }
+}
+
+/// Solve (M + diag(extra)) x = rhs in place by Cholesky (fixed size, no allocation).
+#[inline]
+pub fn spd_solve<T: Real, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option<&SVector<T, N>>, rhs: &mut SVector<T, N>) -> Result<()> {
+    let mut a = *mass;
+    if let Some(d) = extra {
+        for i in 0..N {
+            a[(i, i)] += d[i];
+        }
+    }
+    match Cholesky::new(a) {
+        Some(ch) => {
+            ch.solve_mut(rhs);
+            Ok(())
+        }
+        None => Err(Error::NotPositiveDefinite { what: "mass matrix".into() }),
+    }
+}
+
+/// What [`semi_implicit`] produces besides the new state.
+#[derive(Debug, Clone, Copy)]
+pub struct StepOut<T: Real, const N: usize> {
+    /// q_{k+1} (rad).
+    pub q: SVector<T, N>,
+    /// q̇_{k+1} (rad/s).
+    pub qd: SVector<T, N>,
+    /// Friction actually applied, τ_f(q̇_k) + ∂τ_f/∂q̇ · Δq̇ (N·m).
+    pub friction: SVector<T, N>,
+    /// Δq̇/h (rad/s²).
+    pub qdd: SVector<T, N>,
+    /// n(q_k, q̇_k) without friction (N·m): the bias of the step.
+    pub bias: SVector<T, N>,
+    /// M(q_k) (kg·m²).
+    pub mass: SMatrix<T, N, N>,
+}
+
+impl<T: Real, const N: usize> Default for StepOut<T, N> {
+    fn default() -> Self {
+        StepOut {
+            q: SVector::zeros(),
+            qd: SVector::zeros(),
+            friction: SVector::zeros(),
+            qdd: SVector::zeros(),
+            bias: SVector::zeros(),
+            mass: SMatrix::zeros(),
+        }
+    }
+}
+
+/// One semi-implicit step of docs/model.md §7 at h = model.dt, for any scalar:
+/// (M + h·diag(∂τ_f/∂q̇)) Δq̇ = h(u − n(q, q̇) − τ_f(q̇_k, K)); q̇_{k+1} = q̇_k + Δq̇;
+/// q_{k+1} = q_k + h q̇_{k+1}. `u` is the applied torque (clipped command plus disturbance).
+pub fn semi_implicit<T: Real, const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    q: &SVector<T, N>,
+    qd: &SVector<T, N>,
+    u: &SVector<T, N>,
+    kelvin: T,
+    out: &mut StepOut<T, N>,
+) -> Result<()> {
+    let h: T = c(model.dt);
+    let no_friction = Effects { friction: false, ..model.effects };
+    let zeros = SVector::<T, N>::zeros();
+    // n(q, q̇): Coriolis, net weight, drag, added-mass velocity terms (friction apart).
+    let pass = Pass { effects: no_friction, gravity: true, separate: false };
+    rnea_into(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+    crba_into(model, ws, out.mass.as_mut_slice());
+    let mut slope = SVector::<T, N>::zeros();
+    let mut rhs = SVector::<T, N>::zeros();
+    for i in 0..N {
+        let (tf, s) = if model.effects.friction {
+            model.joints[i].friction.torque_and_slope_t(qd[i], kelvin)
+        } else {
+            (T::zero(), T::zero())
+        };
+        out.friction[i] = tf;
+        slope[i] = h * s;
+        rhs[i] = h * (u[i] - out.bias[i] - tf);
+    }
+    let r = spd_solve(&out.mass, Some(&slope), &mut rhs);
+    for i in 0..N {
+        let dv = rhs[i];
+        out.friction[i] += slope[i] / h * dv;
+        out.qdd[i] = dv / h;
+        out.qd[i] = qd[i] + dv;
+        out.q[i] = q[i] + h * out.qd[i];
+    }
+    r
+}
+
+/// Forward dynamics q̈ = M⁻¹(u − n(q, q̇) − τ_f(q̇, K)) with every effect of the model (rad/s²),
+/// for any scalar; also leaves M in `mass`.
+#[allow(clippy::too_many_arguments)]
+pub fn forward_dynamics<T: Real, const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    q: &SVector<T, N>,
+    qd: &SVector<T, N>,
+    u: &SVector<T, N>,
+    kelvin: T,
+    mass: &mut SMatrix<T, N, N>,
+    ddq: &mut SVector<T, N>,
+) -> Result<()> {
+    let zeros = SVector::<T, N>::zeros();
+    let pass = Pass { effects: model.effects, gravity: true, separate: false };
+    let mut nle = SVector::<T, N>::zeros();
+    rnea_into(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, nle.as_mut_slice(), None);
+    crba_into(model, ws, mass.as_mut_slice());
+    *ddq = u - nle;
+    spd_solve(mass, None, ddq)
+}
