@@ -27,7 +27,27 @@ pub struct Workspace<T: Real> {
     pub rotation: Vec<Matrix3<T>>,
     force: Vec<[Vector3<T>; 4]>,
     moment: Vec<[Vector3<T>; 4]>,
-    composite: Vec<Matrix6<T>>,
+    composite: Vec<Composite<T>>,
+}
+
+/// The blocks of a symmetric (linear, angular) spatial inertia the CRBA reads:
+/// [[a, b], [bᵀ, c]] (the lower-left block is never needed).
+#[derive(Debug, Clone, Copy)]
+struct Composite<T: Real> {
+    a: Matrix3<T>,
+    b: Matrix3<T>,
+    c: Matrix3<T>,
+}
+
+impl<T: Real> Composite<T> {
+    #[inline]
+    fn of(m: &Matrix6<f64>) -> Self {
+        Composite {
+            a: c33(&m.fixed_view::<3, 3>(0, 0).into_owned()),
+            b: c33(&m.fixed_view::<3, 3>(0, 3).into_owned()),
+            c: c33(&m.fixed_view::<3, 3>(3, 3).into_owned()),
+        }
+    }
 }
 
 impl<T: Real> Workspace<T> {
@@ -38,7 +58,7 @@ impl<T: Real> Workspace<T> {
             rotation: vec![Matrix3::identity(); n],
             force: vec![[Vector3::zeros(); 4]; n],
             moment: vec![[Vector3::zeros(); 4]; n],
-            composite: vec![Matrix6::zeros(); n],
+            composite: vec![Composite { a: Matrix3::zeros(), b: Matrix3::zeros(), c: Matrix3::zeros() }; n],
         }
     }
 }
@@ -70,7 +90,16 @@ pub fn axis_rotation<T: Real>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
 #[inline]
 pub fn joint_rotations<T: Real>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
     for (i, j) in model.joints.iter().enumerate() {
-        ws.rotation[i] = c33::<T>(&j.placement_rotation) * axis_rotation(&j.axis, q[i]);
+        let p = c33::<T>(&j.placement_rotation);
+        ws.rotation[i] = if j.axis.x == 0.0 && j.axis.y == 0.0 && j.axis.z == 1.0 {
+            // P·Rz(q) by columns, the zero and unit entries of Rz skipped: the same sums as the
+            // full product, bit for bit.
+            let (s, co) = q[i].sin_cos();
+            let (c0, c1) = (p.column(0), p.column(1));
+            Matrix3::from_columns(&[c0 * co + c1 * s, c1 * co - c0 * s, p.column(2).into_owned()])
+        } else {
+            p * axis_rotation(&j.axis, q[i])
+        };
     }
 }
 
@@ -218,21 +247,18 @@ fn mul_skew<T: Real>(m: &Matrix3<T>, p: &Vector3<T>) -> Matrix3<T> {
 }
 
 /// Congruence X_iᵀ I X_i: a (linear, angular) spatial inertia of frame i expressed in its
-/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent.
+/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent; added to `parent`.
 #[inline]
-fn inertia_to_parent<T: Real>(inertia: &Matrix6<T>, r: &Matrix3<T>, p: &Vector3<f64>) -> Matrix6<T> {
+fn add_inertia_to_parent<T: Real>(child: &Composite<T>, r: &Matrix3<T>, p: &Vector3<f64>, parent: &mut Composite<T>) {
     let rt = r.transpose();
-    let a = r * inertia.fixed_view::<3, 3>(0, 0) * rt;
-    let b = r * inertia.fixed_view::<3, 3>(0, 3) * rt;
-    let cc = r * inertia.fixed_view::<3, 3>(3, 3) * rt;
+    let a = r * child.a * rt;
+    let b = r * child.b * rt;
+    let cc = r * child.c * rt;
     let p = c3::<T>(p);
     let pa_bt = skew_mul(&p, &a) + b.transpose();
-    let mut out = Matrix6::zeros();
-    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
-    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(b - mul_skew(&a, &p)));
-    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&pa_bt);
-    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
-    out
+    parent.a += a;
+    parent.b += b - mul_skew(&a, &p);
+    parent.c += cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p);
 }
 
 /// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
@@ -240,21 +266,25 @@ fn inertia_to_parent<T: Real>(inertia: &Matrix6<T>, r: &Matrix3<T>, p: &Vector3<
 pub fn crba_into<T: Real>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
     let n = model.dof();
     for i in 0..n {
-        ws.composite[i] = c66(&model.rigid_inertia[i]);
+        let mut ci = Composite::of(&model.rigid_inertia[i]);
         if model.effects.added_mass {
             // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
-            ws.composite[i] += c66::<T>(&model.added_mass_inertia[i]);
+            let lam = Composite::<T>::of(&model.added_mass_inertia[i]);
+            ci.a += lam.a;
+            ci.b += lam.b;
+            ci.c += lam.c;
         }
+        ws.composite[i] = ci;
     }
     for i in (1..n).rev() {
-        let child = inertia_to_parent(&ws.composite[i], &ws.rotation[i], &model.joints[i].placement_translation);
-        ws.composite[i - 1] += child;
+        let child = ws.composite[i];
+        add_inertia_to_parent(&child, &ws.rotation[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
     }
     for i in 0..n {
         let axis = c3::<T>(&model.joints[i].axis);
         let ic = &ws.composite[i];
-        let mut f = ic.fixed_view::<3, 3>(0, 3) * axis;
-        let mut m = ic.fixed_view::<3, 3>(3, 3) * axis;
+        let mut f = ic.b * axis;
+        let mut m = ic.c * axis;
         // Rotor inertia on the diagonal, eqs. (13), (33).
         mass[i + i * n] = axis.dot(&m) + c::<T>(model.joints[i].armature);
         for j in (1..=i).rev() {

@@ -11,7 +11,10 @@
 //!   [`generalized_gravity`], [`forward_dynamics`];
 //! - Morison hydrodynamics ([`hydro`]), thermal friction ([`friction`]), disturbances
 //!   ([`disturbance`]), Fourier trajectories ([`trajectory`]);
-//! - the [`Simulator`] with the semi-implicit integrator of docs/model.md §7.
+//! - the [`Simulator`] with the semi-implicit integrator of docs/model.md §7;
+//! - the algorithms written once generic over the scalar ([`kernel`], [`scalar`]): f64 for
+//!   simulation (fixed-size joint-space arrays, no allocation per step), dual numbers for the
+//!   exact derivatives of [`derivatives`].
 
 #![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate: it rejects NaN too. Index loops mirror the equations.

@@ -1,24 +1,36 @@
 //! The physics step allocates nothing on the heap: a counting global allocator
-//! watches `Simulator::step`, `rnea`, `crba` and `forward_dynamics` after construction.
+//! watches `Simulator::step` (semi-implicit and RK4, fixed-size joint-space arrays), `rnea`,
+//! `crba` and `forward_dynamics` after construction. Only the measuring thread is counted
+//! (the test harness's own threads may allocate meanwhile).
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use uwarm_core::*;
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTED.with(|c| c.get()) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -38,11 +50,19 @@ fn physics_step_and_algorithms_do_not_allocate() {
     let mut data = Data::new(&model);
     let tau = [10.0, 120.0, 30.0, -5.0, 1.0, 0.5];
     let (mut qr, mut vr, mut ar) = ([0.0; 6], [0.0; 6], [0.0; 6]);
+    let mut rk = Simulator::new(model.clone());
+    rk.integrator = Integrator::Rk4;
+    rk.reset(2, &q, &v).unwrap();
     sim.step(&tau).unwrap(); // warm-up
+    rk.step(&tau).unwrap();
+    COUNTED.with(|c| c.set(true));
     let before = ALLOCS.load(Ordering::SeqCst);
     for k in 0..1000 {
         tr.eval_into(k as f64 * 1e-3, &mut qr, &mut vr, &mut ar);
         sim.step(&tau).unwrap();
+        if k < 200 {
+            rk.step(&tau).unwrap();
+        }
         rnea(&model, &mut data, &q, &v, &a, 20.0).unwrap();
         crba(&model, &mut data, &q).unwrap();
         forward_dynamics(&model, &mut data, &q, &v, &tau, 20.0).unwrap();
@@ -50,5 +70,6 @@ fn physics_step_and_algorithms_do_not_allocate() {
         sim.last_breakdown();
     }
     let after = ALLOCS.load(Ordering::SeqCst);
+    COUNTED.with(|c| c.set(false));
     assert_eq!(after - before, 0, "{} heap allocations in 1000 steps", after - before);
 }
