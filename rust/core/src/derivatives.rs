@@ -1,7 +1,7 @@
 //! Exact first derivatives of the dynamics by forward-mode automatic differentiation through
 //! the scalar-generic core ([`crate::kernel`]) with the `num-dual` crate's vector dual numbers
-//! (`DualSVec64<W>`, W = 6 for arms up to 6 DOF, else 12): exact to rounding, not finite
-//! differences.
+//! (`DualSVec64<W>`, W = 12 for arms up to 6 DOF, else 24: q and q̇ seeded in one pass): exact
+//! to rounding, not finite differences.
 //!
 //! Every effect of the model is differentiated: rigid body, rotor inertia, friction (eqs.
 //! (14)–(17): the temperature-dependent slope, the tanh regularisation, the linear continuation
@@ -32,43 +32,40 @@ use num_dual::DualSVec64;
 type Dual<const W: usize> = DualSVec64<W>;
 const MAX: usize = crate::model::MAX_DOF;
 
-/// Run `$body` with the dual width `$W` (6 for arms up to 6 DOF, 12 up to [`MAX_DOF`]): the
-/// heavy dual-number code is compiled twice, not once per dof.
-///
-/// [`MAX_DOF`]: crate::model::MAX_DOF
+/// Run `$body` with the dual width `$W` = 2·6 for arms up to 6 DOF, else 2·12 (one pass
+/// seeds q and q̇ together): the heavy dual-number code is compiled twice, not once per dof.
 macro_rules! with_width {
     ($n:expr, $W:ident => $body:expr) => {
         if $n <= 6 {
-            const $W: usize = 6;
+            const $W: usize = 12;
             $body
         } else {
-            const $W: usize = 12;
+            const $W: usize = 24;
             $body
         }
     };
 }
 
-/// x (length n ≤ W) as duals; with `seed`, x_i carries the unit derivative e_i.
+/// x (length n, 2n ≤ W) as duals; with `seed = Some(o)`, x_i carries the unit derivative e_{o+i}.
 #[inline]
-fn duals<const W: usize>(x: &[f64], seed: bool) -> [Dual<W>; MAX] {
+fn duals<const W: usize>(x: &[f64], seed: Option<usize>) -> [Dual<W>; MAX] {
     std::array::from_fn(|i| {
         let d = Dual::<W>::from_re(x.get(i).copied().unwrap_or(0.0));
-        if seed && i < x.len() {
-            d.derivative(i)
-        } else {
-            d
+        match seed {
+            Some(o) if i < x.len() => d.derivative(o + i),
+            _ => d,
         }
     })
 }
 
-/// out[i·n + k] = ∂y_i/∂x_k (row-major n × n) from the derivative parts.
+/// out[i·n + k] = ∂y_i/∂x_{o+k} (row-major n × n) from the derivative parts.
 #[inline]
-fn jacobian<const W: usize>(y: &[Dual<W>], n: usize, out: &mut [f64]) {
+fn jacobian<const W: usize>(y: &[Dual<W>], n: usize, o: usize, out: &mut [f64]) {
     for i in 0..n {
         match &y[i].eps.0 {
             Some(e) => {
                 for k in 0..n {
-                    out[i * n + k] = e[k];
+                    out[i * n + k] = e[o + k];
                 }
             }
             None => out[i * n..(i + 1) * n].fill(0.0),
@@ -92,8 +89,8 @@ fn check_out(outs: &[(&str, &[f64])], len: usize) -> Result<()> {
     Ok(())
 }
 
-/// ∂RNEA/∂q and ∂RNEA/∂q̇ (row-major n × n) at (q, q̇, q̈) for the effects `effects`: two dual
-/// passes through the generic RNEA.
+/// ∂RNEA/∂q and ∂RNEA/∂q̇ (row-major n × n) at (q, q̇, q̈) for the effects `effects`: one dual
+/// pass through the generic RNEA with q seeded on the first n derivative slots, q̇ on the next n.
 #[allow(clippy::too_many_arguments)]
 fn rnea_jacobians<const W: usize>(
     model: &Model,
@@ -108,15 +105,12 @@ fn rnea_jacobians<const W: usize>(
     let n = model.dof();
     let mut ws = Workspace::<Dual<W>>::new(model);
     let pass = Pass { effects, gravity: true, separate: false };
-    let ad = duals::<W>(a, false);
+    let (qs, vs, ad) = (duals::<W>(q, Some(0)), duals::<W>(v, Some(n)), duals::<W>(a, None));
     let t = Dual::<W>::from_re(temperature);
     let mut tau = [Dual::<W>::from_re(0.0); MAX];
-    let (qs, vc) = (duals::<W>(q, true), duals::<W>(v, false));
-    kernel::rnea_into(model, &mut ws, &qs[..n], &vc[..n], &ad[..n], t, pass, &mut tau[..n], None);
-    jacobian(&tau[..n], n, dq);
-    let (qc, vs) = (duals::<W>(q, false), duals::<W>(v, true));
-    kernel::rnea_into(model, &mut ws, &qc[..n], &vs[..n], &ad[..n], t, pass, &mut tau[..n], None);
-    jacobian(&tau[..n], n, dv);
+    kernel::rnea_into(model, &mut ws, &qs[..n], &vs[..n], &ad[..n], t, pass, &mut tau[..n], None);
+    jacobian(&tau[..n], n, 0, dq);
+    jacobian(&tau[..n], n, n, dv);
 }
 
 /// (∂τ/∂q, ∂τ/∂q̇, ∂τ/∂q̈) of the inverse dynamics τ = RNEA(q, q̇, q̈, K) with every effect of the
