@@ -145,7 +145,10 @@ def test_benchmark_command_scores_p1_p2_p3_and_says_where_results_are(tmp_path, 
     rc, out, err = run_cli(["benchmark", "--out", str(tmp_path), "--episodes", "1", "--quiet"], capsys)
     assert rc == 0, err
     results = {p.name: json.loads(p.read_text()) for p in tmp_path.glob("*.json")}
-    assert len(results) == 3 and len(list(tmp_path.glob("*.png"))) == 3 and (tmp_path / "summary.md").exists()
+    assert len(results) == 3 and len(list(tmp_path.glob("*_v1_paper.png"))) == 3 and (tmp_path / "summary.md").exists()
+    # the comparison figure of the three, listed in the output and shown in the summary
+    assert (tmp_path / "comparison_v1-paper.png").stat().st_size > 10_000
+    assert "comparison_v1-paper.png" in out and "comparison_v1-paper.png" in (tmp_path / "summary.md").read_text()
     assert str(tmp_path.resolve()) in out
     score = {r["policy"]["spec"]: r["score"] for r in results.values()}
     # docs/model.md §11: P3 < P2 < P1 on the paper scenario
@@ -290,7 +293,7 @@ def test_benchmark_command_flow_with_stand_in_env_and_policies(tmp_path, capsys,
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [f"{stem}_v1_paper.{ext}" for stem in ("P1-double-loop-PID", "P2-RBF-adaptive-sliding-mode",
                                                "P3-RBF-SMC-identified-model") for ext in ("json", "png")]
-        + ["summary.md"])
+        + ["comparison_v1-paper.png", "summary.md"])
     summary = (tmp_path / "summary.md").read_text()
     assert "![plot](P1-double-loop-PID_v1_paper.png)" in summary
     assert f"are in {tmp_path.resolve()}/" in out
