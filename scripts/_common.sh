@@ -20,7 +20,8 @@ uw_phase() {  # uw_phase "what happens" ["how long it usually takes"]
 }
 uw_phase_end() {
   if [ -n "$_uw_name" ]; then
-    echo "   done in $((SECONDS - _uw_t0)) s: $_uw_name"
+    local d=$((SECONDS - _uw_t0))
+    if [ "$d" -ge 120 ]; then echo "   done in $d s ($((d / 60)) min $((d % 60)) s)"; else echo "   done in $d s"; fi
     _uw_name=""
   fi
 }
@@ -100,6 +101,7 @@ uw_install() {
   "$PY" -m maturin build --release --interpreter "$PY" --out "$wheels"
   local wheel
   wheel=$(ls "$wheels"/underwater_arm-*.whl | head -n 1)
+  uw_phase_end
 
   if [ -n "$extras" ]; then
     if case ",$extras," in *,rl,* | *,test,*) true ;; *) false ;; esac \
@@ -120,8 +122,9 @@ uw_install() {
   uw_phase_end
 }
 
-# pip install, printing what it downloads and installs but not the "already satisfied" lines.
+# pip install, printing what it downloads and installs (not the "already satisfied" and upgrade chatter).
 uw_pip_install() {
   "$PY" -m pip install --disable-pip-version-check --progress-bar off "$@" \
-    | { grep --line-buffered -v -e '^Requirement already satisfied' -e '^  Using cached' || true; }
+    | { grep --line-buffered -v -e '^Requirement already satisfied' -e '^  Using cached' -e '^  Attempting uninstall' \
+      -e '^    Found existing installation' -e '^    Uninstalling' -e '^      Successfully uninstalled' || true; }
 }

@@ -25,8 +25,10 @@ else
   echo "   SKIPPED. To include it: sudo apt-get install -y chromium"
 fi
 
-uw_phase "cargo test (core crates; reuses the dependencies built above in target/)" "1-2 min to compile the test binaries, then seconds"
-cargo test --release --workspace --exclude underwater-arm-py
+uw_phase "cargo test (core crates; reuses the dependencies built above in target/)" "about 1 min to compile the test binaries, then seconds"
+# The whole workspace, so that features resolve exactly as in the wheel's build (the bindings
+# crate has no Rust tests): every dependency is reused, only the test binaries are compiled.
+cargo test --release --workspace
 
 uw_phase "pytest (the installed package)" "4-8 min on 2 cores"
 # pytest imports the installed wheel: the source tree's python/ is not on sys.path.
