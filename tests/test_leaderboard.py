@@ -145,9 +145,10 @@ def chromium() -> str:
         p = shutil.which(name)
         if p:
             return p
-    if os.environ.get("CI"):
-        pytest.fail("Chromium is not installed: .ci/run must `apt-get install -y chromium`")
-    pytest.skip("Chromium not installed (apt-get install -y chromium)")
+    if os.environ.get("CI", "").strip().lower() in ("1", "true", "yes"):
+        pytest.fail("Chromium is not installed: in CI the page test must run (scripts/test.sh installs it as root)")
+    pytest.skip("Chromium is not installed and installing it needs root (sudo apt-get install -y chromium); "
+                "in CI this test fails instead of skipping")
 
 
 class TableReader(HTMLParser):
