@@ -50,6 +50,8 @@ uw_python() {
     echo "error: $PY is not Python >= 3.11 (underwater-arm needs 3.11 or newer)" >&2
     exit 1
   fi
+  # the virtualenv's scripts (uwarm, maturin) on PATH, as if it were activated
+  if [ -z "${PYTHON:-}" ]; then export PATH="$(dirname "$PY"):$PATH"; fi
 }
 
 uw_make_venv() {
