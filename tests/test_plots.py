@@ -53,7 +53,9 @@ def test_tracking_plot_names_the_episode_and_marks_where_one_terminated(tmp_path
     assert len(vlines) == 1, "a vertical line where episode 2 terminated"
     # the joint panels show the first episode, which ran to its end: no termination marked there
     assert all(not np.allclose(ln.get_xdata(), 0.5) for ax in fig.axes[:-1] for ln in ax.get_lines())
-    assert [ax.get_ylabel() for ax in fig.axes[:6]] == [f"$e_{{{j}}}$ (rad)" for j in range(1, 7)]
+    assert [ax.get_ylabel() for ax in fig.axes[:6]] == [f"$e_{{{j}}}$ (mrad)" for j in range(1, 7)]
+    # plotted in mrad, from the traces in rad
+    assert np.allclose(fig.axes[0].get_lines()[0].get_ydata(), 1e3 * first[:, 0])
 
 
 def fake_result(name, level, n_ep=3, fail=None):

@@ -2,8 +2,9 @@
 each result file, and the comparison figure of several policies on one suite that
 ``uwarm benchmark`` writes. PNGs are written atomically.
 
-Axis notation everywhere: t (s); e_j = q_d,j − q_j, the tracking error of joint j (rad);
-max_j |e_j|, the largest error over the joints at one instant (rad).
+Axis notation everywhere: t (s); e_j = q_d,j − q_j, the tracking error of joint j;
+max_j |e_j|, the largest error over the joints at one instant. Linear axes are in mrad (plain
+tick labels, no offset or exponent), log axes in rad.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def plot_tracking(path, traces: dict, title: str, dt: float, *, episodes: Sequen
                   step_dt: float = 1e-3, duration: float | None = None) -> Path:
     """Tracking-error plot of one policy on one suite, written atomically as PNG.
 
-    Top panels: e_j(t) (rad) of each joint j in the suite's first episode ("episode 1 of N").
+    Top panels: e_j(t) (mrad) of each joint j in the suite's first episode ("episode 1 of N").
     Bottom panel: max_j |e_j|(t) of every episode, one coloured line per episode.
 
     ``traces``: {"first": (samples × dof) array, "envelope": list of (samples,) arrays, one per
@@ -65,8 +66,8 @@ def plot_tracking(path, traces: dict, title: str, dt: float, *, episodes: Sequen
     t = np.arange(1, first.shape[0] + 1) * dt
     first_name = (records[0] or {}).get("id") if records else None
     for j in range(n):
-        axes[j].plot(t, first[:, j], lw=0.8, color="tab:blue")
-        axes[j].set_ylabel(f"$e_{{{j + 1}}}$ (rad)")
+        axes[j].plot(t, 1e3 * first[:, j], lw=0.8, color="tab:blue")
+        axes[j].set_ylabel(f"$e_{{{j + 1}}}$ (mrad)")
         axes[j].grid(alpha=0.3)
     t_max = max([duration or 0.0] + [e.size * dt for e in envelopes] + [first.shape[0] * dt])
     t_end0 = _terminated_at(records[0] if records else None, step_dt)
@@ -86,7 +87,7 @@ def plot_tracking(path, traces: dict, title: str, dt: float, *, episodes: Sequen
     for k, env in enumerate(envelopes):
         rec = records[k] if k < len(records) else None
         colour = cmap(k % 10)
-        ax.plot(np.arange(1, env.size + 1) * dt, env, lw=0.6, alpha=0.8, color=colour)
+        ax.plot(np.arange(1, env.size + 1) * dt, 1e3 * env, lw=0.6, alpha=0.8, color=colour)
         t_end = _terminated_at(rec, step_dt)
         if t_end is not None:
             ax.axvline(t_end, color=colour, ls="--", lw=0.9)
@@ -100,9 +101,11 @@ def plot_tracking(path, traces: dict, title: str, dt: float, *, episodes: Sequen
             text = f"{len(ends)} of {n_ep} episodes terminated, at {span} (dashed lines)"
         ax.text(0.99, 0.95, text, transform=ax.transAxes, ha="right", va="top", fontsize=7,
                 bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
-    ax.set_ylabel(r"$\max_j |e_j|$ (rad)")
+    ax.set_ylabel(r"$\max_j |e_j|$ (mrad)")
     ax.set_xlabel("t (s)")
     ax.set_xlim(0.0, t_max)
+    for a in axes:
+        a.ticklabel_format(axis="y", style="plain", useOffset=False)
     ax.grid(alpha=0.3)
     ax.set_title(f"largest joint error, one coloured line per episode ({n_ep} episode{'s' if n_ep != 1 else ''}; "
                  f"episode 1 in blue)", fontsize=8)
