@@ -25,12 +25,12 @@ else
   echo "   SKIPPED. To include it: sudo apt-get install -y chromium"
 fi
 
-uw_phase "cargo test (core crates; reuses the dependencies built above in target/)" "about 1 min to compile the test binaries, then seconds"
+uw_phase "cargo test (core crates; reuses the dependencies built above in target/)" "1-4 min to compile the two test crates (nothing else), then seconds"
 # The whole workspace, so that features resolve exactly as in the wheel's build (the bindings
 # crate has no Rust tests): every dependency is reused, only the test binaries are compiled.
 cargo test --release --workspace
 
-uw_phase "pytest (the installed package)" "4-8 min on 2 cores"
+uw_phase "pytest (the installed package)" "3-5 min on 2 cores"
 # pytest imports the installed wheel: the source tree's python/ is not on sys.path.
 # pytest exits 5 when it collects no test: that fails this script, as it should.
 "$PY" -m pytest tests -q "$@"
