@@ -20,7 +20,8 @@ uw_phase() {  # uw_phase "what happens" ["how long it usually takes"]
 }
 uw_phase_end() {
   if [ -n "$_uw_name" ]; then
-    echo "   done in $((SECONDS - _uw_t0)) s: $_uw_name"
+    local d=$((SECONDS - _uw_t0))
+    if [ "$d" -ge 120 ]; then echo "   done in $d s ($((d / 60)) min $((d % 60)) s)"; else echo "   done in $d s"; fi
     _uw_name=""
   fi
 }
@@ -49,6 +50,8 @@ uw_python() {
     echo "error: $PY is not Python >= 3.11 (underwater-arm needs 3.11 or newer)" >&2
     exit 1
   fi
+  # the virtualenv's scripts (uwarm, maturin) on PATH, as if it were activated
+  if [ -z "${PYTHON:-}" ]; then export PATH="$(dirname "$PY"):$PATH"; fi
 }
 
 uw_make_venv() {
@@ -94,12 +97,13 @@ uw_install() {
   uw_phase "pip: upgrading pip and installing the build tool maturin" "seconds"
   "$PY" -m pip install --disable-pip-version-check -q --upgrade pip "maturin>=1.7,<2"
 
-  uw_phase "building the Rust core (cargo, release profile, into target/)" "3-4 min on 2 cores the first time, seconds when up to date"
+  uw_phase "building the Rust core (cargo, release profile, into target/)" "3-4 min on 2 idle cores the first time (8 on a busy machine), seconds when up to date"
   local wheels=target/uwarm-wheels
   rm -rf "$wheels"
   "$PY" -m maturin build --release --interpreter "$PY" --out "$wheels"
   local wheel
   wheel=$(ls "$wheels"/underwater_arm-*.whl | head -n 1)
+  uw_phase_end
 
   if [ -n "$extras" ]; then
     if case ",$extras," in *,rl,* | *,test,*) true ;; *) false ;; esac \
@@ -120,8 +124,9 @@ uw_install() {
   uw_phase_end
 }
 
-# pip install, printing what it downloads and installs but not the "already satisfied" lines.
+# pip install, printing what it downloads and installs (not the "already satisfied" and upgrade chatter).
 uw_pip_install() {
   "$PY" -m pip install --disable-pip-version-check --progress-bar off "$@" \
-    | { grep --line-buffered -v -e '^Requirement already satisfied' -e '^  Using cached' || true; }
+    | { grep --line-buffered -v -e '^Requirement already satisfied' -e '^  Using cached' -e '^  Attempting uninstall' \
+      -e '^    Found existing installation' -e '^    Uninstalling' -e '^      Successfully uninstalled' || true; }
 }
