@@ -37,7 +37,7 @@ import numpy as np
 from . import _core
 from .errors import ConfigError
 
-__all__ = ["PID", "RBFSMC", "ModelCompensatedRBFSMC", "Policy"]
+__all__ = ["PID", "RBFSMC", "ModelCompensatedRBFSMC", "Policy", "ComputedTorque", "MPC"]
 
 
 def _toml_value(v: Any) -> str:
@@ -208,3 +208,60 @@ class ModelCompensatedRBFSMC(Policy):
             model_path = ref if os.path.isabs(ref) else os.path.join(os.path.dirname(os.path.abspath(path)), ref)
             identified_model = _core.IdentifiedModel.load(model_path)
         return cls(identified_model=identified_model, _gains_toml=text)
+
+
+# -- model-based controllers (identified model only) -------------------------------------
+
+
+class _ModelBased(Policy):
+    """Shared construction of the model-based policies: like P3 they take an identified model
+    (``identified_model=``, a gains file's ``identified_model = "path"``, or the paper
+    identification), never the simulator's true parameters."""
+
+    def __init__(self, gains: Mapping[str, Any] | None = None, *, identified_model: Any = None, _gains_toml: str | None = None):
+        if identified_model is None:
+            identified_model = _paper_identified(0)
+        text = _gains_toml if _gains_toml is not None else (_to_toml(gains) if gains else None)
+        self._core = _core.ModelBasedController(self.kind, text, identified_model)
+        self.identified_model = identified_model
+
+    #: Gains from a TOML file; its ``identified_model = "path"`` (relative to the file) is
+    #: loaded, else the paper identification is used (as :meth:`ModelCompensatedRBFSMC.from_file`).
+    from_file = classmethod(ModelCompensatedRBFSMC.from_file.__func__)  # type: ignore[attr-defined]
+
+    @property
+    def solve_time(self) -> dict[str, float]:
+        """Wall-clock time per control step over every action since construction or
+        :meth:`clear_solve_time`: {"steps", "mean_s", "max_s"} (seconds). A diagnostic; it
+        never changes an action (the work per step is fixed)."""
+        return dict(self._core.solve_time)
+
+    def clear_solve_time(self) -> None:
+        self._core.clear_solve_time()
+
+
+class ComputedTorque(_ModelBased):
+    """Computed torque (inverse-dynamics control) on the identified model:
+    τ = M̂(q)(q̈_d + K_d ė + K_p e + K_i ∫e) + ĥ(q, q̇), a = clip(τ/τ_max, −1, 1), with M̂, ĥ
+    from an :class:`~underwater_arm.identification.IdentifiedModel` only.
+
+    Defaults (``ComputedTorque.paper()``): error dynamics with a triple pole at −50 rad/s
+    (K_d = 150 s⁻¹, K_p = 7500 s⁻², K_i = 1.25e5 s⁻³), |K_i ∫e| ≤ 50 rad/s², dt = 1 ms;
+    the identified model of the paper identification (as P3). Tuned gains:
+    ``ComputedTorque.from_file("baselines/computed_torque.toml")``."""
+
+    kind = "computed_torque"
+
+
+class MPC(_ModelBased):
+    """Receding-horizon iLQR/MPC on the identified model (box-DDP: torque limits as box
+    constraints), with exact derivatives of the identified dynamics (forward-mode AD), an
+    offset-free model-error estimate d̂, and the reference extrapolated over the horizon with
+    its current acceleration (the observation carries no preview). Cost per joint
+    (M̄ω²)² e² + c (M̄ω)² ė² + (τ − τ_ref)², terminal cost the LQR cost-to-go.
+
+    Defaults (``MPC.paper()``): horizon 10 steps of 1 ms, 1 iLQR iteration per step, re-plan
+    every step, ω = 150 rad/s, c = 2, T_d = 5 ms; the identified model of the paper
+    identification. ``solve_time`` reports the time per control step."""
+
+    kind = "mpc"

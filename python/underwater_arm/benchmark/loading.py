@@ -17,7 +17,11 @@ BUILTIN = {
     "pid": ("PID", "P1 double-loop PID"),
     "rbf-smc": ("RBFSMC", "P2 RBF adaptive sliding mode"),
     "rbf-smc-model": ("ModelCompensatedRBFSMC", "P3 RBF-SMC + identified model"),
+    "computed-torque": ("ComputedTorque", "Computed torque on the identified model"),
+    "mpc": ("MPC", "iLQR-MPC on the identified model"),
 }
+#: Built-in policies whose leaderboard kind is not "classical".
+BUILTIN_KIND = {"computed-torque": "model-based", "mpc": "model-based"}
 #: SB3 algorithms a sidecar may name.
 SB3_ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 SIDECAR_FORMAT = "uwarm-sb3-model/1"
@@ -73,7 +77,7 @@ def describe_policy(spec: str) -> dict:
     """What a ``--policy`` value names, without loading anything but JSON: {"spec", "label",
     "kind"} and, for a model, "algorithm", "training_budget", "residual" from its sidecar."""
     if spec in BUILTIN:
-        return {"spec": spec, "label": BUILTIN[spec][1], "kind": "classical"}
+        return {"spec": spec, "label": BUILTIN[spec][1], "kind": BUILTIN_KIND.get(spec, "classical")}
     p = Path(spec)
     if p.suffix != ".zip":
         raise PolicySpecError(f"--policy must be one of {sorted(BUILTIN)} or a PATH.zip of a stable-baselines3 "
@@ -94,7 +98,7 @@ def load_policy(spec: str):
     """(policy, info) for a ``--policy`` value: a built-in name or a ``PATH.zip`` SB3 model
     (``info`` from :func:`describe_policy`)."""
     info = describe_policy(spec)
-    if info["kind"] == "classical":
+    if spec in BUILTIN:
         return load_builtin_policy(spec), info
     try:
         import stable_baselines3 as sb3

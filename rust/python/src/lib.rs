@@ -5,6 +5,7 @@ mod control;
 mod convert;
 mod env;
 mod errors;
+mod model_based;
 
 use convert::{read_into, vec_n, Buf};
 use errors::{invalid, to_py};
@@ -754,6 +755,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TemperatureSchedule>()?;
     m.add_class::<FourierTrajectory>()?;
     control::register(m)?;
+    model_based::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     env::register(m)?;
     Ok(())

@@ -18,7 +18,9 @@
 // `!(x > 0.0)` deliberately rejects NaN; index loops mirror the equations' subscripts.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::too_many_arguments)]
 
+pub mod computed_torque;
 mod episode;
+pub mod mpc;
 mod pid;
 mod smc;
 

@@ -17,6 +17,7 @@
 // `!(x > 0.0)` deliberately rejects NaN; index loops mirror the equations' subscripts.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::too_many_arguments)]
 
+pub mod derivatives;
 pub mod excitation;
 pub mod regressor;
 

@@ -10,10 +10,28 @@
 //!
 //! The model is dry (no water): gravity acts on the full mass (the identification runs
 //! "without hydrodynamics", paper §4.2).
+//!
+//! The workspace is generic over its scalar `T` (any [`nalgebra::RealField`], default `f64`):
+//! with `T = f64` it is the identification's evaluator; with the dual numbers of `num-dual`
+//! the same Newton–Euler pass gives the exact derivatives of the identified model's inverse
+//! dynamics by forward-mode automatic differentiation ([`super::IdentifiedDynamics`]). The
+//! f64 instance performs exactly the operations it did before it was generic.
 
-use crate::dynamics::axis_rotation;
 use crate::model::Model;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, RealField, Vector3};
+
+/// Rotation about a unit `axis` by `q` (Rodrigues), generic over the scalar; the same
+/// operations as [`crate::dynamics::axis_rotation`] for `f64` (bit-identical).
+#[inline]
+fn axis_rotation<T: RealField + Copy>(axis: &Vector3<T>, q: T) -> Matrix3<T> {
+    let (s, c) = q.sin_cos();
+    let (zero, one) = (T::zero(), T::one());
+    if axis.x == zero && axis.y == zero && axis.z == one {
+        return Matrix3::new(c, -s, zero, s, c, zero, zero, zero, one);
+    }
+    let k = Matrix3::new(zero, -axis.z, axis.y, axis.z, zero, -axis.x, -axis.y, axis.x, zero);
+    Matrix3::identity() + k * s + k * k * (one - c)
+}
 
 /// Parameters per joint in the regressor (docs/model.md §10).
 pub const PARAMS_PER_JOINT: usize = 14;
@@ -69,65 +87,74 @@ impl Kinematics {
     /// The smooth (or exact) sign used by the friction columns.
     #[inline]
     pub fn sign(&self, v: f64) -> f64 {
+        self.sign_t(v)
+    }
+    /// [`Kinematics::sign`] for any scalar: tanh(v/ε) (differentiable) when ε > 0, else the
+    /// discontinuous sign (derivative 0 away from 0).
+    #[inline]
+    pub fn sign_t<T: RealField + Copy>(&self, v: T) -> T {
         if self.sign_epsilon > 0.0 {
-            (v / self.sign_epsilon).tanh()
-        } else if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
+            (v / nalgebra::convert::<f64, T>(self.sign_epsilon)).tanh()
+        } else if v > T::zero() {
+            T::one()
+        } else if v < T::zero() {
+            -T::one()
         } else {
-            0.0
+            T::zero()
         }
     }
 }
 
-/// Preallocated workspace of the regressor and the parameter Newton–Euler pass.
+/// Preallocated workspace of the regressor and the parameter Newton–Euler pass, generic over
+/// the scalar `T` (`f64` by default; dual numbers for exact derivatives).
 #[derive(Debug, Clone)]
-pub struct RegressorWorkspace {
-    rot: Vec<Matrix3<f64>>,
-    trans: Vec<Vector3<f64>>,
-    axis: Vec<Vector3<f64>>,
-    rotation: Vec<Matrix3<f64>>,
-    omega: Vec<Vector3<f64>>,
-    alpha: Vec<Vector3<f64>>,
-    acc_g: Vec<Vector3<f64>>,
-    force: Vec<Vector3<f64>>,
-    moment: Vec<Vector3<f64>>,
-    gravity: Vector3<f64>,
+pub struct RegressorWorkspace<T: RealField + Copy = f64> {
+    rot: Vec<Matrix3<T>>,
+    trans: Vec<Vector3<T>>,
+    axis: Vec<Vector3<T>>,
+    rotation: Vec<Matrix3<T>>,
+    omega: Vec<Vector3<T>>,
+    alpha: Vec<Vector3<T>>,
+    acc_g: Vec<Vector3<T>>,
+    force: Vec<Vector3<T>>,
+    moment: Vec<Vector3<T>>,
+    gravity: Vector3<T>,
     /// The last regressor, dof × 14·dof (N·m per parameter unit).
-    pub h: DMatrix<f64>,
+    pub h: DMatrix<T>,
     /// The last torque of [`RegressorWorkspace::torque`] (N·m).
-    pub tau: Vec<f64>,
+    pub tau: Vec<T>,
 }
 
-impl RegressorWorkspace {
+impl<T: RealField + Copy> RegressorWorkspace<T> {
     /// Workspace for `kin`.
     pub fn new(kin: &Kinematics) -> Self {
         let n = kin.dof();
+        let c = |x: f64| nalgebra::convert::<f64, T>(x);
+        let v3 = |p: &[f64; 3]| Vector3::new(c(p[0]), c(p[1]), c(p[2]));
         let rot = kin
             .placement_rotation
             .iter()
-            .map(|r| Matrix3::new(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]))
+            .map(|r| Matrix3::new(c(r[0]), c(r[1]), c(r[2]), c(r[3]), c(r[4]), c(r[5]), c(r[6]), c(r[7]), c(r[8])))
             .collect();
         RegressorWorkspace {
             rot,
-            trans: kin.placement_translation.iter().map(|p| Vector3::from(*p)).collect(),
-            axis: kin.axis.iter().map(|a| Vector3::from(*a)).collect(),
+            trans: kin.placement_translation.iter().map(v3).collect(),
+            axis: kin.axis.iter().map(v3).collect(),
             rotation: vec![Matrix3::identity(); n],
             omega: vec![Vector3::zeros(); n],
             alpha: vec![Vector3::zeros(); n],
             acc_g: vec![Vector3::zeros(); n],
             force: vec![Vector3::zeros(); n],
             moment: vec![Vector3::zeros(); n],
-            gravity: Vector3::from(kin.gravity),
+            gravity: v3(&kin.gravity),
             h: DMatrix::zeros(n, PARAMS_PER_JOINT * n),
-            tau: vec![0.0; n],
+            tau: vec![T::zero(); n],
         }
     }
 
     /// Forward recursion, eqs. (1)–(4): ω_i, α_i and a_i − g_i (the gravity trick is exact
     /// for a dry arm: every link feels the full weight) in frame i.
-    fn forward(&mut self, q: &[f64], v: &[f64], a: &[f64], gravity: bool) {
+    fn forward(&mut self, q: &[T], v: &[T], a: &[T], gravity: bool) {
         let n = self.axis.len();
         let (mut w_p, mut al_p) = (Vector3::zeros(), Vector3::zeros());
         let mut a_p = if gravity { -self.gravity } else { Vector3::zeros() };
@@ -165,10 +192,10 @@ impl RegressorWorkspace {
     /// let reference = rnea(&model, &mut data, &q, &v, &a, 25.0).unwrap();
     /// assert!((tau - reference).amax() < 1e-9);
     /// ```
-    pub fn regressor(&mut self, kin: &Kinematics, q: &[f64], v: &[f64], a: &[f64]) -> &DMatrix<f64> {
+    pub fn regressor(&mut self, kin: &Kinematics, q: &[T], v: &[T], a: &[T]) -> &DMatrix<T> {
         let n = self.axis.len();
         self.forward(q, v, a, true);
-        self.h.fill(0.0);
+        self.h.fill(T::zero());
         let e = [Vector3::x(), Vector3::y(), Vector3::z()];
         // Inertia basis in the order XX, XY, XZ, YY, YZ, ZZ.
         let basis = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
@@ -178,8 +205,8 @@ impl RegressorWorkspace {
             let mut wr = [(Vector3::zeros(), Vector3::zeros()); 10];
             for (k, &(r, c)) in basis.iter().enumerate() {
                 let mut m = Matrix3::zeros();
-                m[(r, c)] = 1.0;
-                m[(c, r)] = 1.0;
+                m[(r, c)] = T::one();
+                m[(c, r)] = T::one();
                 wr[k].1 = m * al + w.cross(&(m * w));
             }
             for k in 0..3 {
@@ -207,7 +234,7 @@ impl RegressorWorkspace {
             }
             // Rotor inertia (13), friction (26).
             self.h[(i, col0 + 10)] = a[i];
-            self.h[(i, col0 + 11)] = kin.sign(v[i]);
+            self.h[(i, col0 + 11)] = kin.sign_t(v[i]);
             self.h[(i, col0 + 12)] = v[i];
             self.h[(i, col0 + 13)] = v[i] * v[i].abs();
         }
@@ -216,7 +243,7 @@ impl RegressorWorkspace {
 
     /// τ = H(q, q̇, q̈) δ by one Newton–Euler pass with the parameters δ (14 per joint),
     /// without forming H; `gravity` and `friction` switch those terms. Result in `self.tau`.
-    pub fn torque(&mut self, kin: &Kinematics, delta: &[f64], q: &[f64], v: &[f64], a: &[f64], gravity: bool, friction: bool) -> &[f64] {
+    pub fn torque(&mut self, kin: &Kinematics, delta: &[T], q: &[T], v: &[T], a: &[T], gravity: bool, friction: bool) -> &[T] {
         let n = self.axis.len();
         self.forward(q, v, a, gravity);
         for i in 0..n {
@@ -237,7 +264,7 @@ impl RegressorWorkspace {
             let d = &delta[PARAMS_PER_JOINT * i..PARAMS_PER_JOINT * (i + 1)];
             let mut t = self.axis[i].dot(&self.moment[i]) + d[10] * a[i];
             if friction {
-                t += d[11] * kin.sign(v[i]) + d[12] * v[i] + d[13] * v[i] * v[i].abs();
+                t += d[11] * kin.sign_t(v[i]) + d[12] * v[i] + d[13] * v[i] * v[i].abs();
             }
             self.tau[i] = t;
         }
