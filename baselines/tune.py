@@ -34,7 +34,7 @@ from tqdm.auto import tqdm
 
 from underwater_arm import ArmModel
 from underwater_arm.identification import paper_identified_model, random_tracking_trajectory
-from underwater_arm.policies import PID, RBFSMC, ModelCompensatedRBFSMC
+from underwater_arm.policies import MPC, PID, RBFSMC, ComputedTorque, ModelCompensatedRBFSMC
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TRAIN_SEED0 = 1000
@@ -44,7 +44,11 @@ SPACES = {
     "pid": ["k_pp", "k_pv", "k_iv"],
     "rbf_smc": ["c", "eta", "phi", "gamma1"],
     "model_compensated_rbf_smc": ["c", "eta", "phi", "gamma1"],
+    "computed_torque": ["k_p", "k_d", "k_i"],
+    "mpc": ["bandwidth", "velocity_weight", "observer_time_constant"],
 }
+#: Gains files of the model-based controllers (they load the same identified model as P3).
+MODEL_BASED_FILES = {"computed_torque": "computed_torque.toml", "mpc": "mpc.toml"}
 
 
 def _scaled(defaults: dict, keys: list[str], mult: np.ndarray) -> dict:
@@ -105,31 +109,49 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=10000, help="steps per training episode (1 ms each)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random search")
     p.add_argument("--out", default=HERE, help="output directory")
+    p.add_argument("--controllers", nargs="+", default=list(SPACES), choices=list(SPACES),
+                   help="controllers to tune (default: all); the log keeps the others' entries")
     a = p.parse_args(argv)
     trajs = [(TRAIN_SEED0 + k, random_tracking_trajectory(TRAIN_SEED0 + k)) for k in range(a.episodes)]
-    ident = paper_identified_model()
     ident_path = os.path.join(a.out, "p3_identified_model.toml")
-    ident.save(ident_path)
+    if "model_compensated_rbf_smc" not in a.controllers and os.path.exists(ident_path):
+        # Tuning only the model-based controllers: they use the model P3 ships with.
+        from underwater_arm.identification import IdentifiedModel
+
+        ident = IdentifiedModel.load(ident_path)
+    else:
+        ident = paper_identified_model()
+        ident.save(ident_path)
     makers = {
         "pid": (lambda g: PID(gains=g), "p1_pid.toml", PID),
         "rbf_smc": (lambda g: RBFSMC(gains=g), "p2_rbf_smc.toml", RBFSMC),
         "model_compensated_rbf_smc": (lambda g: ModelCompensatedRBFSMC(gains=g, identified_model=ident), "p3_model_compensated_rbf_smc.toml", ModelCompensatedRBFSMC),
+        "computed_torque": (lambda g: ComputedTorque(gains=g, identified_model=ident), MODEL_BASED_FILES["computed_torque"], ComputedTorque),
+        "mpc": (lambda g: MPC(gains=g, identified_model=ident), MODEL_BASED_FILES["mpc"], MPC),
     }
     report = {"budget": a.budget, "episodes": a.episodes, "steps": a.steps, "seed": a.seed, "train_seeds": [s for s, _ in trajs], "controllers": {}}
+    log_path = os.path.join(a.out, "tuning_log.json")
+    if set(a.controllers) != set(SPACES) and os.path.exists(log_path):
+        with open(log_path, encoding="utf-8") as f:
+            old = json.load(f)
+        if all(old.get(k) == report[k] for k in ("budget", "episodes", "steps", "seed", "train_seeds")):
+            report["controllers"] = old.get("controllers", {})
     for kind, (make, fname, _cls) in makers.items():
+        if kind not in a.controllers:
+            continue
         best, log = tune(make, kind, a.budget, trajs, a.steps, a.seed)
         rms, gains, pol = best
         header = (f"# Tuned by baselines/tune.py (random search, budget {a.budget}, {a.episodes} training trajectories "
                   f"seeds {trajs[0][0]}..{trajs[-1][0]}, {a.steps} steps, search seed {a.seed}).\n"
                   f"# Training objective (mean RMS error): {rms:.6g} rad; defaults: {log[0]['rms_error']:.6g} rad.\n"
                   f'controller = "{kind}"\n')
-        if kind == "model_compensated_rbf_smc":
+        if kind in ("model_compensated_rbf_smc", *MODEL_BASED_FILES):
             header += 'identified_model = "p3_identified_model.toml"\n'
         body = "".join(line + "\n" for line in pol._core.gains_toml.splitlines())
         _write(os.path.join(a.out, fname), header + body)
         report["controllers"][kind] = {"best_rms_error": rms, "default_rms_error": log[0]["rms_error"], "log": log}
         print(f"{kind}: training RMS {log[0]['rms_error']:.3e} (defaults) -> {rms:.3e} rad")
-    _write(os.path.join(a.out, "tuning_log.json"), json.dumps(report, indent=1))
+    _write(log_path, json.dumps(report, indent=1))
     return 0
 
 

@@ -213,6 +213,22 @@ class ModelCompensatedRBFSMC(Policy):
 # -- model-based controllers (identified model only) -------------------------------------
 
 
+#: Integer-valued gains of the model-based controllers (written as TOML integers).
+_INTEGER_GAINS = ("horizon", "iterations", "replan_every", "linearisations")
+
+
+def _mb_toml(d: Mapping[str, Any]) -> str:
+    out = []
+    for k, v in d.items():
+        if k in _INTEGER_GAINS:
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) and not (isinstance(v, float) and v.is_integer()):
+                raise ConfigError(f"gain {k} = {v!r}: expected an integer")
+            out.append(f"{k} = {int(v)}\n")
+        else:
+            out.append(f"{k} = {_toml_value(v)}\n")
+    return "".join(out)
+
+
 class _ModelBased(Policy):
     """Shared construction of the model-based policies: like P3 they take an identified model
     (``identified_model=``, a gains file's ``identified_model = "path"``, or the paper
@@ -221,7 +237,7 @@ class _ModelBased(Policy):
     def __init__(self, gains: Mapping[str, Any] | None = None, *, identified_model: Any = None, _gains_toml: str | None = None):
         if identified_model is None:
             identified_model = _paper_identified(0)
-        text = _gains_toml if _gains_toml is not None else (_to_toml(gains) if gains else None)
+        text = _gains_toml if _gains_toml is not None else (_mb_toml(gains) if gains else None)
         self._core = _core.ModelBasedController(self.kind, text, identified_model)
         self.identified_model = identified_model
 

@@ -12,7 +12,7 @@ use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 use uwarm_core::control::computed_torque::{ComputedTorque, ComputedTorqueGains, SolveTime};
 use uwarm_core::control::mpc::{Mpc, MpcGains};
-use uwarm_core::control::{self as ctl, Controller as _};
+use uwarm_core::control as ctl;
 use uwarm_core::ident::derivatives::DynamicsDerivatives;
 use uwarm_core::{self as core};
 
@@ -65,7 +65,7 @@ impl Mb {
 
 fn build(kind: &str, gains: Option<&str>, model: Option<&IdentifiedModel>) -> PyResult<(Mb, String)> {
     let file = "<gains>";
-    let m = || model.map(|m| m.inner.clone()).ok_or_else(|| invalid("identified_model", "None".into(), format!("an IdentifiedModel for {kind}")));
+    let m = || model.map(|m| m.inner.clone()).ok_or_else(|| invalid("identified_model", "None".into(), "an IdentifiedModel (computed_torque and mpc use an identified model only)"));
     match kind {
         "computed_torque" => {
             let g = match gains {

@@ -99,7 +99,24 @@ pub(crate) fn take_model_key(t: &mut toml::Table, file: &str) -> Result<Option<S
     }
 }
 
-/// Wall-clock time per control step (`act`), a diagnostic: it never changes an action.
+/// CPU time of the calling thread (s): CLOCK_THREAD_CPUTIME_ID on Unix, so time the thread
+/// spends preempted by other processes is not counted; wall-clock time elsewhere.
+pub fn thread_time() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: clock_gettime writes a timespec through a valid pointer.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0 {
+            return ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9;
+        }
+    }
+    use std::sync::OnceLock;
+    static START: OnceLock<std::time::Instant> = OnceLock::new();
+    START.get_or_init(std::time::Instant::now).elapsed().as_secs_f64()
+}
+
+/// CPU time per control step (`act`, [`thread_time`]), a diagnostic: it never changes an
+/// action (the controllers do a fixed amount of work per step).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SolveTime {
     /// Number of timed steps.
@@ -230,12 +247,12 @@ impl Controller for ComputedTorque {
     fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<()> {
         let n = self.dof();
         check_io(n, obs, action)?;
-        let t0 = std::time::Instant::now();
+        let t0 = thread_time();
         let r = self.control(obs, action);
         if r.is_err() {
             action.fill(0.0);
         }
-        self.solve_time.record(t0.elapsed().as_secs_f64());
+        self.solve_time.record(thread_time() - t0);
         r
     }
     fn dt(&self) -> f64 {

@@ -38,7 +38,7 @@ use crate::ident::IdentifiedDynamics;
 use nalgebra::{DMatrix, DVector};
 
 /// Gains of [`Mpc`]. Defaults: horizon N = 10 steps of 1 ms, 1 iLQR iteration per step,
-/// re-plan every step, ω = 150 rad/s on every joint, c = 2 (ζ = 1), M̄ of the paper arm,
+/// re-plan every step, one linearisation point (the current state), ω = 150 rad/s on every joint, c = 2 (ζ = 1), M̄ of the paper arm,
 /// T_d = 5 ms, τ_max of the paper arm, dt = 1 ms.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,6 +49,10 @@ pub struct MpcGains {
     pub iterations: usize,
     /// Re-plan every k control steps (between: the plan's feedback policy).
     pub replan_every: usize,
+    /// Linearisation points L along the horizon (1 ≤ L ≤ N): step k uses the exact Jacobians
+    /// at point ⌊kL/N⌋ of the rollout (L = N: every step; L = 1: those at the current state
+    /// for the whole horizon). The rollouts and costs always use the nonlinear model.
+    pub linearisations: usize,
     /// Tracking bandwidth ω per joint (rad/s): Q_q = (M̄ω²)².
     pub bandwidth: Vec<f64>,
     /// Velocity weight c: Q_q̇ = c (M̄ω)² (c = 2: critically damped).
@@ -71,6 +75,7 @@ impl Default for MpcGains {
             horizon: 10,
             iterations: 1,
             replan_every: 1,
+            linearisations: 1,
             bandwidth: vec![150.0; 6],
             velocity_weight: 2.0,
             nominal_inertia: PAPER_NOMINAL_INERTIA.to_vec(),
@@ -111,6 +116,7 @@ impl MpcGains {
         count("horizon", self.horizon, 1, 1000)?;
         count("iterations", self.iterations, 1, 100)?;
         count("replan_every", self.replan_every, 1, self.horizon)?;
+        count("linearisations", self.linearisations, 1, self.horizon)?;
         if self.observer_time_constant > 0.0 && self.observer_time_constant < self.dt {
             return Err(Error::InvalidParameter {
                 name: "observer_time_constant".into(),
@@ -422,6 +428,7 @@ impl Mpc {
         let mut steps = Vec::with_capacity(if lin { big_n } else { 0 });
         let mut x = x0.clone();
         let mut cost = 0.0;
+        let points = self.gains.linearisations;
         for k in 0..big_n {
             let mut u = &nominal.u[k] + &nominal.k[k] * (&x - &nominal.x[k]);
             if let Some((kff, alpha)) = ff {
@@ -429,9 +436,14 @@ impl Mpc {
             }
             self.clamp_u(&mut u);
             cost += self.stage_cost(&x, &refs[k], &u, &uref[k]);
-            let (xn, st) = self.step(&x, &u, lin)?;
+            // Step k linearises at point ⌊kL/N⌋: a new point where ⌊kL/N⌋ changes.
+            let new_point = lin && (k == 0 || (k * points) / big_n != ((k - 1) * points) / big_n);
+            let (xn, st) = self.step(&x, &u, new_point)?;
             if let Some(s) = st {
                 steps.push(s);
+            } else if lin {
+                let last = steps.last().expect("step 0 is linearised");
+                steps.push(Step { a: last.a.clone(), b: last.b.clone() });
             }
             xs.push(x);
             us.push(u);
@@ -649,9 +661,9 @@ impl Controller for Mpc {
     fn act(&mut self, obs: &[f64], action: &mut [f64]) -> Result<()> {
         let n = self.dof();
         check_io(n, obs, action)?;
-        let t0 = std::time::Instant::now();
+        let t0 = super::computed_torque::thread_time();
         let r = self.control(obs, action);
-        self.solve_time.record(t0.elapsed().as_secs_f64());
+        self.solve_time.record(super::computed_torque::thread_time() - t0);
         r
     }
     fn dt(&self) -> f64 {
