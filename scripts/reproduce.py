@@ -246,7 +246,7 @@ def main(argv=None) -> int:
                   "| controller | max error (rad) | RMS error (rad) | chattering joints 1–3 |", "|---|---|---|---|"]
         for k in ("P1", "P2", "P3"):
             lines.append(f"| {k} | {stat(tuned[k], 'max_error')} | {stat(tuned[k], 'rms_error')} | {fmt(joint_mean(tuned[k], 'chattering')[:3])} |")
-    lines += ["", DIFFERENCES, "", "## Figures", ""]
+    lines += ["", DIFFERENCES, "", MODEL_BASED, "", "## Figures", ""]
     for f, cap in (("fig1_friction.png", "Fig. 1: joint-2 friction against velocity at 15–35 °C"),
                    ("fig2_excitation_path.png", "Fig. 2: excitation trajectory (wrist centre)"),
                    ("fig3_excitation_joints.png", "Fig. 3: excitation joint trajectories"),
@@ -296,6 +296,80 @@ DIFFERENCES = """## Where we differ from the paper, by how much, and why
 - **Controller equations** follow docs/model.md §11's corrections of (36)–(45) (minus sign in the
   RBF, pre-multiplied fun2, adaptive-law signs from the Lyapunov derivation, projection of ĝ,
   boundary layer φ = 0.1 rad/s instead of sgn); as printed they are unstable or undefined."""
+
+
+#: The model-based controllers' section (numbers from benchmarks/model_based.py, not recomputed here).
+MODEL_BASED = """## Model-based controllers: computed torque and iLQR-MPC
+
+Two controllers beyond the paper, both on the **identified model only**
+(`baselines/p3_identified_model.toml`, the paper identification: dry, 25 °C, (26)'s friction),
+never the simulator's true parameters, acting on the env's observation like P1–P3
+(`underwater_arm.policies.ComputedTorque`, `MPC`; `uwarm evaluate --policy computed-torque`,
+`--policy mpc`; Rust `control::computed_torque`, `control::mpc`):
+
+- **Computed torque**: τ = M̂(q)(q̈_d + K_d ė + K_p e + K_i ∫e) + ĥ(q, q̇), clipped; defaults a
+  triple pole at −50 rad/s (K_d = 150 s⁻¹, K_p = 7500 s⁻², K_i = 1.25·10⁵ s⁻³).
+- **iLQR-MPC**: horizon N = 10 steps of 1 ms, warm-started real-time iteration (1 iLQR iteration
+  per step), torque limits as box constraints (box-DDP: a projected-Newton box QP in the
+  backward pass), cost per joint (M̄ω²)² e² + c (M̄ω)² ė² + (τ − τ_ref)² with ω = 150 rad/s,
+  c = 2, and the double integrator's LQR cost-to-go as terminal cost. Its model is the identified
+  forward dynamics q̈ = M̂⁻¹(τ + d̂ − ĥ), stepped like the simulator; the Jacobians are exact
+  (forward-mode AD with `num-dual` through the scalar-generic identified-model regressor),
+  evaluated at the current state and held along the 10 ms horizon (`linearisations = 1`;
+  `linearisations = N` re-linearises every step and gives the same errors to 3 digits at 3× the
+  cost). d̂ is an offset-free estimate of the model error (the last step's torque residual,
+  low-passed with T_d = 5 ms). **Reference over the horizon**: the scored suites have no preview
+  in the observation, so the MPC assumes the reference keeps its current acceleration
+  (q_r(t + s) = q_d + q̇_d s + ½ q̈_d s²); it never reads the trajectory.
+
+Scores (`python benchmarks/model_based.py`, `.paper()` defaults, 1000 · CVaR₀.₂ of the
+per-episode RMS error, mrad; CPU time of the controller's thread per 1 ms control step, measured
+during the scored runs on this shared 2-core machine):
+
+| suite | P2 | P3 | computed torque | **MPC** | failures (CT / MPC) | MPC CPU time per step, mean / max |
+|---|---|---|---|---|---|---|
+| v1/paper | 0.2267 | 0.0498 | 0.0763 | **0.0149** | 0 / 0 | 275 µs / 29.1 ms |
+| v1/randomized | 0.2360 | 0.0610 | 0.0858 | **0.0146** | 0 / 0 | 259 µs / 3.8 ms |
+| v1/current | 0.2279 | 0.0531 | 0.0785 | **0.0153** | 0 / 0 | 243 µs / 4.3 ms |
+
+MPC beats P2 by 15× and P3 by 3.3× on v1/paper (goal and moonshot met), with no failure on any
+suite; computed torque (about 3 µs per step) beats P2 by 3× but not P3. Chattering is the price:
+the MPC's normalised chattering index on v1/paper is 0.030 against P3's 0.019 and P2's 0.024
+(computed torque: 0.009); no suite saturates the torque.
+
+**Why, and what limits it.**
+
+- **Bandwidth against the disturbance floor.** The white torque noise (σ up to 20 N·m per 1 ms
+  step) sets the error: a loop of bandwidth ω leaves an RMS error falling roughly as ω^−1.5.
+  At equal bandwidth computed torque and MPC are equally accurate: computed torque with its
+  triple pole at −150 rad/s gives 1.42·10⁻⁵ rad RMS (seed 0, chattering 5.4 N·m) against the
+  MPC's 1.47·10⁻⁵ (chattering 5.5), and at −200 rad/s 9.2·10⁻⁶; the MPC at ω = 250 gives
+  9.6·10⁻⁶. The optimisation itself buys little on these suites because the torque box never
+  binds; what the MPC's structure buys is the box guarantee and the model-error estimate. Its
+  `.paper()` ω = 150 rad/s is a chosen point on the accuracy–chattering curve, not a limit.
+- **Identified-model error.** The identified model is dry (no buoyancy, drag or added mass) and
+  friction-approximated at 25 °C; without the d̂ estimate the MPC's RMS error is 1.37·10⁻⁴ rad,
+  9× worse (a steady model error of tens of N·m). Computed torque's integral term does the same
+  job more slowly (its defaults' pole at −50 rad/s).
+- **Solve budget.** One MPC step takes about 0.25 ms of CPU on average (N = 10, one linearisation,
+  one iteration), inside the 1 ms period; the longest steps measured here (3.8–29 ms) are rare
+  outliers on a machine shared by many processes at a load of about 13 on 2 cores: timed alone
+  (`python benchmarks/model_based.py --budget`, the fast path, 10 000 steps per seed) the mean was
+  256 / 248 µs and the maximum 2.07 / 0.54 ms on seeds 0 / 1, and 0.84 ms on the example run
+  below. The mean fits the budget with a margin of 4×; a hard real-time maximum is not claimed
+  from this machine. The exact derivatives of the identified model are the expensive
+  part (one evaluation of the Jacobians with `num-dual`'s dual numbers costs about 25 forward-
+  dynamics evaluations), which is why the horizon
+  shares one linearisation.
+- **Tuning.** `baselines/tune.py` (same random-search budget and training trajectories as P1–P3,
+  chattering ≤ 1.05× the defaults') improves computed torque's training RMS from 7.61·10⁻⁵ to
+  6.59·10⁻⁵ rad (`baselines/computed_torque.toml`); the chattering constraint keeps it from
+  raising the bandwidth. The scored MPC entries use `MPC.paper()`; the MPC search with the same
+  budget (24 candidates × 4 training episodes) costs about 2 minutes per candidate here.
+- **Oracle.** No oracle (true-model) variant is reported; the gap between the identified and the
+  true model is taken up by d̂, as the no-estimate run above shows.
+
+![MPC and computed torque beside P3 on UnderwaterArm-v0, seed 0 (examples/mpc_paper.py)](figures/mpc_vs_p3.png)"""
 
 
 if __name__ == "__main__":
