@@ -364,8 +364,12 @@ the MPC's normalised chattering index on v1/paper is 0.030 against P3's 0.019 an
 - **Tuning.** `baselines/tune.py` (same random-search budget and training trajectories as P1–P3,
   chattering ≤ 1.05× the defaults') improves computed torque's training RMS from 7.61·10⁻⁵ to
   6.59·10⁻⁵ rad (`baselines/computed_torque.toml`); the chattering constraint keeps it from
-  raising the bandwidth. The scored MPC entries use `MPC.paper()`; the MPC search with the same
-  budget (24 candidates × 4 training episodes) costs about 2 minutes per candidate here.
+  raising the bandwidth. For the MPC (ω, c, T_d; 24 candidates × 4 training episodes, about a
+  minute per candidate here) every candidate more accurate than the defaults chatters more than
+  1.05× the defaults' (e.g. ω × 1.35, T_d × 0.37: 6.9·10⁻⁶ rad training RMS at twice the
+  chattering) and is rejected, so `baselines/mpc.toml` equals `MPC.paper()` (training RMS
+  1.45·10⁻⁵ rad): on this benchmark accuracy is bought with chattering, the disturbance-floor
+  trade-off above.
 - **Oracle.** No oracle (true-model) variant is reported; the gap between the identified and the
   true model is taken up by d̂, as the no-estimate run above shows.
 

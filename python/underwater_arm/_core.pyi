@@ -17,6 +17,8 @@ __all__ = [
     "paper_identification_trajectory", "random_tracking_trajectory", "regressor",
     "true_parameters", "validate",
     "RandomFourierTrajectories", "_BatchEnv", "_Env",
+    "ModelBasedController", "identified_forward_dynamics", "identified_forward_dynamics_derivatives",
+    "identified_inverse_dynamics_derivatives",
 ]
 
 _Vec = npt.ArrayLike
