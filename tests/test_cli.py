@@ -31,7 +31,7 @@ def run_cli(args, capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["evaluate", "--policy", "foo"], "expected one of pid, rbf-smc, rbf-smc-model or a PATH.zip"),
+    (["evaluate", "--policy", "foo"], "expected one of pid, rbf-smc, rbf-smc-model, computed-torque, mpc or a PATH.zip"),
     (["evaluate", "--policy", "pid", "--suite", "v9/nope"], "unknown suite 'v9/nope'"),
     (["evaluate", "--policy", "pid", "--episodes", "0"], "expected a positive integer, got 0"),
     (["evaluate", "--policy", "pid", "--episodes", "three"], "expected a positive integer, got 'three'"),
