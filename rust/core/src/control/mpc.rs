@@ -513,6 +513,7 @@ impl Mpc {
     }
 
     /// References r_0..r_N (constant-acceleration extrapolation) and u_ref,0..u_ref,N−1.
+    #[allow(clippy::type_complexity)]
     fn references(&mut self, obs: &[f64]) -> Result<(Vec<DVector<f64>>, Vec<DVector<f64>>)> {
         let n = self.n();
         let dt = self.gains.dt;
