@@ -357,10 +357,9 @@ the MPC's normalised chattering index on v1/paper is 0.030 against P3's 0.019 an
   (`python benchmarks/model_based.py --budget`, the fast path, 10 000 steps per seed) the mean was
   256 / 248 µs and the maximum 2.07 / 0.54 ms on seeds 0 / 1, and 0.84 ms on the example run
   below. The mean fits the budget with a margin of 4×; a hard real-time maximum is not claimed
-  from this machine. The exact derivatives of the identified model are the expensive
-  part (one evaluation of the Jacobians with `num-dual`'s dual numbers costs about 25 forward-
-  dynamics evaluations), which is why the horizon
-  shares one linearisation.
+  from this machine. The exact derivatives are the expensive part (one evaluation of the
+  identified model's Jacobians with `num-dual`'s dual numbers costs about as much as 25
+  forward-dynamics evaluations), which is why the horizon shares one linearisation.
 - **Tuning.** `baselines/tune.py` (same random-search budget and training trajectories as P1–P3,
   chattering ≤ 1.05× the defaults') improves computed torque's training RMS from 7.61·10⁻⁵ to
   6.59·10⁻⁵ rad (`baselines/computed_torque.toml`); the chattering constraint keeps it from
