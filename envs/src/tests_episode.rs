@@ -4,6 +4,8 @@
 
 use crate::*;
 use std::sync::Arc;
+use uwarm_core::control::computed_torque::{ComputedTorque, ComputedTorqueGains};
+use uwarm_core::control::mpc::{Mpc, MpcGains};
 use uwarm_core::control::{Controller, ModelCompensatedRbfSmc, Pid, PidGains, RbfSmc, SmcGains};
 use uwarm_core::ident::{paper_identification, IdentifiedDynamics};
 use uwarm_core::{paper_model, Disturbance, DisturbanceComponent};
@@ -169,3 +171,47 @@ fn robust_on_random_trajectories_perturbed_models_and_other_disturbances() {
         }
     }
 }
+
+fn ident() -> IdentifiedDynamics {
+    IdentifiedDynamics::new(paper_identification(&paper_model(), None, 0).unwrap()).unwrap()
+}
+
+    #[test]
+    fn invalid_observations_leave_the_state_unchanged() {
+        let mut sc = env(ScenarioConfig { max_episode_steps: Some(50), ..ScenarioConfig::paper() });
+        let cs: Vec<Box<dyn Controller>> =
+            vec![Box::new(ComputedTorque::new(ComputedTorqueGains::paper(), ident()).unwrap()), Box::new(Mpc::new(MpcGains::paper(), ident()).unwrap())];
+        for mut c in cs {
+            // Warm the controller up on a real episode, then compare a copy that saw bad input.
+            let _ = run_episode(&mut *c, &mut sc, 1).unwrap();
+            let obs: Vec<f64> = (0..42).map(|i| 0.3 + 0.01 * i as f64).collect();
+            let mut clean = c.clone_box();
+            let mut a = vec![0.5; 6];
+            for bad in [f64::NAN, f64::INFINITY, 1e300] {
+                let mut o = obs.clone();
+                o[9] = bad;
+                assert!(c.act(&o, &mut a).is_err());
+                assert_eq!(a, vec![0.0; 6], "{}: zero action on bad input", c.name());
+            }
+            assert!(matches!(c.act(&obs[..41], &mut a), Err(uwarm_core::Error::SizeMismatch { .. })));
+            let (mut a1, mut a2) = (vec![0.0; 6], vec![0.0; 6]);
+            c.act(&obs, &mut a1).unwrap();
+            clean.act(&obs, &mut a2).unwrap();
+            assert_eq!(a1, a2, "{}: bad input changed the state", c.name());
+        }
+    }
+
+    #[test]
+    fn model_based_controllers_track_the_paper_trajectory() {
+        // 1 s of the paper scenario (disturbance, water, temperature drift): both controllers
+        // on the identified model stay within P2's documented max error (1.6e-3 rad).
+        let mut sc = env(ScenarioConfig { max_episode_steps: Some(1000), ..ScenarioConfig::paper() });
+        let mut ct = ComputedTorque::new(ComputedTorqueGains::paper(), ident()).unwrap();
+        let mut mpc = Mpc::new(MpcGains::paper(), ident()).unwrap();
+        for c in [&mut ct as &mut dyn Controller, &mut mpc] {
+            let ep = run_episode(c, &mut sc, 0).unwrap();
+            eprintln!("{}: rms {:.3e} max {:.3e} joints {:?}", c.name(), ep.metrics.rms_error, ep.metrics.max_error, ep.metrics.max_error_joint);
+            assert!(ep.diverged.is_none());
+            assert!(ep.metrics.max_error < 1.6e-3, "{}: max error {}", c.name(), ep.metrics.max_error);
+        }
+    }

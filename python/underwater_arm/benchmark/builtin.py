@@ -1,4 +1,4 @@
-"""The built-in reference policies P1–P3 of ``underwater_arm.policies`` (docs/model.md §11) by
+"""The built-in reference policies (P1–P3, computed torque and MPC) of ``underwater_arm.policies`` (docs/model.md §11) by
 name. Both the policy loader (:mod:`.loading`) and the residual wrapper (:mod:`.residual`)
 build their classical controllers from here, so neither needs the other."""
 
@@ -9,7 +9,11 @@ BUILTIN = {
     "pid": ("PID", "P1 double-loop PID"),
     "rbf-smc": ("RBFSMC", "P2 RBF adaptive sliding mode"),
     "rbf-smc-model": ("ModelCompensatedRBFSMC", "P3 RBF-SMC + identified model"),
+    "computed-torque": ("ComputedTorque", "Computed torque on the identified model"),
+    "mpc": ("MPC", "iLQR-MPC on the identified model"),
 }
+#: Built-in policies whose leaderboard kind is not "classical".
+BUILTIN_KIND = {"computed-torque": "model-based", "mpc": "model-based"}
 
 
 class PolicySpecError(ValueError):
@@ -18,7 +22,7 @@ class PolicySpecError(ValueError):
 
 
 def load_builtin_policy(name: str):
-    """``underwater_arm.policies.<Class>.paper()`` for ``pid``, ``rbf-smc``, ``rbf-smc-model``."""
+    """``underwater_arm.policies.<Class>.paper()`` for a name of :data:`BUILTIN`."""
     if name not in BUILTIN:
         raise PolicySpecError(f"unknown built-in policy {name!r}; expected one of {sorted(BUILTIN)}")
     try:

@@ -19,7 +19,7 @@ import json
 from pathlib import Path
 
 from .action_repeat import HeldActionPolicy, check_action_repeat, control_rate_hz
-from .builtin import BUILTIN, PolicySpecError, load_builtin_policy
+from .builtin import BUILTIN, BUILTIN_KIND, PolicySpecError, load_builtin_policy
 from .export import SB3_ALGORITHMS, infer_algorithm, open_sb3_zip
 from . import onnx_policy as _onnx
 
@@ -83,7 +83,7 @@ def describe_policy(spec: str, trust_code: bool = False) -> dict:
     model, "algorithm", "training_budget", "residual", "action_repeat" (and "assumed": what was
     inferred for a .zip without a sidecar)."""
     if spec in BUILTIN:
-        return {"spec": spec, "label": BUILTIN[spec][1], "kind": "classical"}
+        return {"spec": spec, "label": BUILTIN[spec][1], "kind": BUILTIN_KIND.get(spec, "classical")}
     p = Path(spec)
     if p.suffix not in (".zip", ".onnx"):
         raise PolicySpecError(f"--policy must be one of {sorted(BUILTIN)}, a PATH.onnx policy (with PATH.onnx.json) or "

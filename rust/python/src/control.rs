@@ -378,7 +378,7 @@ fn build(kind: &str, gains: Option<&str>, model: Option<&IdentifiedModel>) -> Py
     }
 }
 
-fn episode_dict<'py>(py: Python<'py>, e: &uwarm_envs::Episode, keep: bool) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn episode_dict<'py>(py: Python<'py>, e: &uwarm_envs::Episode, keep: bool) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let m = &e.metrics;
     d.set_item("steps", e.steps)?;

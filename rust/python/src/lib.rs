@@ -7,6 +7,7 @@ mod convert;
 mod deriv;
 mod env;
 mod errors;
+mod model_based;
 
 use convert::{read_into, vec_n, Buf, Flag, PathArg, Real, Text, Vec3};
 use errors::{invalid, to_py};
@@ -970,6 +971,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TemperatureSchedule>()?;
     m.add_class::<FourierTrajectory>()?;
     control::register(m)?;
+    model_based::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     env::register(m)?;
     Ok(())
