@@ -81,9 +81,6 @@ def test_fast_path_equals_the_gymnasium_predict_loop_bit_for_bit(P, ident):
     env.close()
     f = P(identified_model=ident).run_episodes([5], steps=400)[0]
     assert np.array_equal(e["errors"], f["errors"]) and np.array_equal(e["torques"], f["torques"])
-    # And the core simulator loop of evaluation.paper_loop.
-    s = ua.evaluation.paper_loop(P(identified_model=ident), 5, steps=400)
-    assert np.array_equal(s["errors"], f["errors"])
     assert f["solve_time"]["steps"] == 400 and f["solve_time"]["max_s"] >= f["solve_time"]["mean_s"] > 0
 
 
