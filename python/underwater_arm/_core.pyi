@@ -408,14 +408,10 @@ class ModelBasedController:
     def run_episodes(
         self,
         seeds: Sequence[int],
+        model: ArmModel,
         *,
-        model: ArmModel | None = None,
-        trajectory: FourierTrajectory | None = None,
-        disturbance: Disturbance | None = None,
-        temperature: TemperatureSchedule | None = None,
-        steps: int = 10000,
-        frame_skip: int = 1,
         record: bool = True,
+        **scenario: Any,
     ) -> list[dict[str, Any]]: ...
 
 def identified_forward_dynamics(model: IdentifiedModel, q: _Vec, qd: _Vec, tau: _Vec) -> _F64: ...
