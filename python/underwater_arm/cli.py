@@ -179,7 +179,7 @@ def _add_to_leaderboard(res: dict, info: dict, board: Path) -> Path:
         policy_fields = {"spec": info["spec"]}
         if info.get("format"):
             policy_fields["format"] = info["format"]
-        elif info.get("kind") == "classical":
+        elif info.get("kind") in ("classical", "model-based"):
             policy_fields["format"] = "builtin"
         if info.get("action_repeat", 1) != 1:
             policy_fields["action_repeat"] = int(info["action_repeat"])
@@ -204,6 +204,11 @@ def _add_to_leaderboard(res: dict, info: dict, board: Path) -> Path:
             entry = LB.entry_from_result(res, name=res["policy"]["name"], kind=info.get("kind", "other"),
                                          spec=info["spec"], plot=plot, result_file=result_file, extra=extra)
             entry["policy"].update(policy_fields)
+        if res.get("solve_time") and (res["suite"]["key"] == "v1/paper" or "solve_time" not in entry):
+            st, m = res["solve_time"], res["run"]["machine"]
+            entry["solve_time"] = {"mean_s": st["mean_s"], "max_s": st["max_s"],
+                                   "machine": f"{m.get('platform', '?')}, {m.get('cpu_count', '?')} CPUs; "
+                                              f"{res['suite']['key']}, {st['steps']} steps"}
         LB.check_entry(entry, str(entry_path))
         return atomic_write_json(entry_path, entry)
 

@@ -148,7 +148,7 @@ def load_policy(spec: str, trust_code: bool = False):
     """(policy, info) for a ``--policy`` value (info from :func:`describe_policy`). A ``.zip``
     needs ``trust_code=True``."""
     info = describe_policy(spec, trust_code=trust_code)
-    if info["kind"] == "classical":
+    if spec in BUILTIN:
         return load_builtin_policy(spec), info
     if spec.endswith(".onnx"):
         return _onnx.load_onnx_policy(spec)

@@ -308,11 +308,18 @@ def run_suite(policy, suite: "str | Suite" = "v1/paper", *, episodes: int | list
     sel = full.select(episodes)
     name = name or getattr(policy, "name", None) or type(policy).__name__
     started = _results.utc_now()
+    timed = callable(getattr(policy, "clear_solve_time", None)) and hasattr(policy, "solve_time")
+    if timed:
+        policy.clear_solve_time()
     t0 = time.perf_counter()
     records, traces, used_batch = run_episodes(policy, sel, batched=batched, progress=progress, make_env=make_env)
     wall = time.perf_counter() - t0
     result = build_result(str(name), sel, records, full_suite_size=len(full.episodes), policy_info=policy_info,
                           wall_time=wall, batched=used_batch, started_at=started)
+    if timed:
+        # Model-based policies (computed torque, MPC) time their own computation per control step.
+        st = dict(policy.solve_time)
+        result["solve_time"] = {"mean_s": float(st["mean_s"]), "max_s": float(st["max_s"]), "steps": int(st["steps"])}
     if out is not None:
         result = write_result(result, traces, out, plots=plots, duration=max(e.duration for e in sel.episodes))
     if keep_traces:
