@@ -1,0 +1,160 @@
+"""End-to-end training throughput: stable-baselines3 PPO env-steps/s (rollouts + updates), in one run:
+
+- on the Rust batch, ``make_sb3_vec_env("UnderwaterArmRandom-v0", num_envs=64)``;
+- on Gymnasium's ``SyncVectorEnv`` of 64 ``UnderwaterArmRandom-v0`` (same env, Python loop);
+- on Gymnasium's ``SyncVectorEnv`` of 64 ``Reacher-v5`` (MuJoCo);
+- optionally (``--cleanrl``) the single-file torch PPO ``baselines/rl/ppo_batch.py`` on the Rust batch.
+
+Same PPO settings everywhere (MlpPolicy 64×64, n_steps 128 per env → 8192-step rollouts,
+batch 2048, 5 epochs, one torch thread). Target: Rust batch ≥ 5× the SyncVectorEnv of the same
+env. Each measurement learns ``--steps`` env steps after one warm-up rollout; best of ``--repeats``.
+
+Usage: ``python benchmarks/bench_train.py [--steps 200000] [--repeats 1] [--out benchmarks/results]``;
+writes ``bench_train.json`` and ``bench_train.md`` (atomically) into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import underwater_arm  # noqa: F401  (registers the ids)
+
+N_ENVS = 64
+PPO_KW = dict(n_steps=128, batch_size=2048, n_epochs=5, learning_rate=3e-4, device="cpu", verbose=0)
+
+
+def gym_vec_to_sb3(venv):
+    """A Gymnasium 1.x VectorEnv in SAME_STEP autoreset mode as an SB3 VecEnv (what a user of a
+    SyncVectorEnv has to write: SB3 cannot take a Gymnasium VectorEnv directly)."""
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+    class Adapter(VecEnv):
+        def __init__(self):
+            super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
+            self._a = None
+
+        def reset(self):
+            obs, _ = venv.reset(seed=self._seeds[0] if self._seeds and self._seeds[0] is not None else None)
+            self._reset_seeds()
+            return obs
+
+        def step_async(self, actions):
+            self._a = actions
+
+        def step_wait(self):
+            obs, r, term, trunc, info = venv.step(self._a)
+            dones = term | trunc
+            infos = [{"TimeLimit.truncated": bool(trunc[i] and not term[i])} for i in range(self.num_envs)]
+            for i in np.flatnonzero(dones):
+                infos[i]["terminal_observation"] = info["final_obs"][i]
+            return obs, r.astype(np.float32), dones, infos
+
+        def close(self):
+            venv.close()
+
+        def get_attr(self, name, indices=None):
+            return [getattr(venv, name) for _ in self._get_indices(indices)]
+
+        def set_attr(self, name, value, indices=None):
+            raise NotImplementedError
+
+        def env_method(self, name, *a, indices=None, **k):
+            raise NotImplementedError
+
+        def env_is_wrapped(self, wrapper_class, indices=None):
+            return [False for _ in self._get_indices(indices)]
+
+    return Adapter()
+
+
+def sync_vector(env_id: str, n: int, **kwargs):
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    return SyncVectorEnv([lambda: gym.make(env_id, **kwargs) for _ in range(n)], autoreset_mode=AutoresetMode.SAME_STEP)
+
+
+def sb3_ppo_steps_per_s(make_venv, steps: int, repeats: int) -> float:
+    from stable_baselines3 import PPO
+
+    best = 0.0
+    for _ in range(repeats):
+        venv = make_venv()
+        venv.seed(0)
+        model = PPO("MlpPolicy", venv, seed=0, **PPO_KW)
+        model.learn(N_ENVS * PPO_KW["n_steps"])  # warm-up rollout + update
+        t = time.perf_counter()
+        model.learn(steps, reset_num_timesteps=False)
+        best = max(best, steps / (time.perf_counter() - t))
+        venv.close()
+    return best
+
+
+def cleanrl_steps_per_s(steps: int, repeats: int) -> float:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "baselines" / "rl"))
+    import ppo_batch
+
+    best = 0.0
+    for _ in range(repeats):
+        best = max(best, ppo_batch.throughput(steps, num_envs=N_ENVS, num_steps=PPO_KW["n_steps"]))
+    return best
+
+
+def main(argv=None) -> int:
+    import torch
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=200_000)
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--cleanrl", action="store_true", help="also time baselines/rl/ppo_batch.py")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    from underwater_arm.envs import make_sb3_vec_env
+
+    load0 = os.getloadavg()
+    res = {
+        "sb3_ppo_rust_batch_64": sb3_ppo_steps_per_s(
+            lambda: make_sb3_vec_env("UnderwaterArmRandom-v0", num_envs=N_ENVS, hydrodynamic_info=False),
+            args.steps, args.repeats),
+        "sb3_ppo_sync_vector_64_same_env": sb3_ppo_steps_per_s(
+            lambda: gym_vec_to_sb3(sync_vector("UnderwaterArmRandom-v0", N_ENVS, hydrodynamic_info=False)),
+            args.steps, args.repeats),
+        "sb3_ppo_sync_vector_64_reacher_v5": sb3_ppo_steps_per_s(
+            lambda: gym_vec_to_sb3(sync_vector("Reacher-v5", N_ENVS)), args.steps, args.repeats),
+    }
+    if args.cleanrl:
+        res["cleanrl_style_ppo_rust_batch_64"] = cleanrl_steps_per_s(args.steps, args.repeats)
+    ratios = {"rust_batch_vs_sync_same_env": res["sb3_ppo_rust_batch_64"] / res["sb3_ppo_sync_vector_64_same_env"],
+              "rust_batch_vs_sync_reacher_v5": res["sb3_ppo_rust_batch_64"] / res["sb3_ppo_sync_vector_64_reacher_v5"]}
+    if args.cleanrl:
+        ratios["cleanrl_style_vs_sb3_rust_batch"] = res["cleanrl_style_ppo_rust_batch_64"] / res["sb3_ppo_rust_batch_64"]
+    doc = {"env_steps_per_s": res, "ratios": ratios,
+           "targets": {"rust_batch_vs_sync_same_env": 5.0, "cleanrl_style_vs_sb3_rust_batch": 2.0},
+           "settings": {"n_envs": N_ENVS, "steps": args.steps, "repeats": args.repeats,
+                        **{k: v for k, v in PPO_KW.items() if k != "verbose"}, "torch_threads": 1},
+           "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()},
+           "load_average_before": load0, "load_average_after": os.getloadavg()}
+    lines = ["| measurement | env-steps/s |", "|---|---:|"] + [f"| {k} | {v:,.0f} |" for k, v in res.items()]
+    lines += ["", "| ratio | measured | target |", "|---|---:|---:|"]
+    lines += [f"| {k} | {v:.2f}× | {doc['targets'].get(k, '—')} |" for k, v in ratios.items()]
+    lines += ["", f"Load average before/after: {load0} / {doc['load_average_after']}"]
+    print("\n".join(lines))
+    from underwater_arm.benchmark.results import atomic_write_json, atomic_write_text
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(args.out / "bench_train.json", doc)
+    atomic_write_text(args.out / "bench_train.md", "\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
