@@ -3,7 +3,7 @@
 - on the Rust batch, ``make_sb3_vec_env("UnderwaterArmRandom-v0", num_envs=64)``;
 - on Gymnasium's ``SyncVectorEnv`` of 64 ``UnderwaterArmRandom-v0`` (same env, Python loop);
 - on Gymnasium's ``SyncVectorEnv`` of 64 ``Reacher-v5`` (MuJoCo);
-- optionally (``--cleanrl``) the single-file torch PPO ``baselines/rl/ppo_batch.py`` on the Rust batch.
+- optionally (``--cleanrl``) the single-file CleanRL-style torch PPO ``benchmarks/cleanrl_style_ppo.py`` on the Rust batch.
 
 Same PPO settings everywhere (MlpPolicy 64×64, n_steps 128 per env → 8192-step rollouts,
 batch 2048, 5 epochs, one torch thread). Target: Rust batch ≥ 5× the SyncVectorEnv of the same
@@ -29,6 +29,9 @@ import numpy as np
 import underwater_arm  # noqa: F401  (registers the ids)
 
 N_ENVS = 64
+#: CPU time (µs, all threads of the process) per env-step of each measurement's best run: a
+#: load-independent view when the machine is shared.
+CPU_US: dict[str, float] = {}
 PPO_KW = dict(n_steps=128, batch_size=2048, n_epochs=5, learning_rate=3e-4, device="cpu", verbose=0)
 
 
@@ -91,20 +94,27 @@ def sb3_ppo_steps_per_s(make_venv, steps: int, repeats: int) -> float:
         venv.seed(0)
         model = PPO("MlpPolicy", venv, seed=0, **PPO_KW)
         model.learn(N_ENVS * PPO_KW["n_steps"])  # warm-up rollout + update
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         model.learn(steps, reset_num_timesteps=False)
-        best = max(best, steps / (time.perf_counter() - t))
+        rate = steps / (time.perf_counter() - t)
+        if rate > best:
+            best = rate
+            CPU_US[getattr(make_venv, "label", "?")] = (time.process_time() - c) / steps * 1e6
         venv.close()
     return best
 
 
 def cleanrl_steps_per_s(steps: int, repeats: int) -> float:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "baselines" / "rl"))
-    import ppo_batch
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import cleanrl_style_ppo
 
     best = 0.0
     for _ in range(repeats):
-        best = max(best, ppo_batch.throughput(steps, num_envs=N_ENVS, num_steps=PPO_KW["n_steps"]))
+        c = time.process_time()
+        rate = cleanrl_style_ppo.throughput(steps, num_envs=N_ENVS, num_steps=PPO_KW["n_steps"])
+        if rate > best:
+            best = rate
+            CPU_US["cleanrl_style_ppo_rust_batch_64"] = (time.process_time() - c) / (steps + N_ENVS * PPO_KW["n_steps"]) * 1e6
     return best
 
 
@@ -114,36 +124,39 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--steps", type=int, default=200_000)
     ap.add_argument("--repeats", type=int, default=1)
-    ap.add_argument("--cleanrl", action="store_true", help="also time baselines/rl/ppo_batch.py")
+    ap.add_argument("--cleanrl", action="store_true", help="also time benchmarks/cleanrl_style_ppo.py")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     from underwater_arm.envs import make_sb3_vec_env
 
     load0 = os.getloadavg()
-    res = {
-        "sb3_ppo_rust_batch_64": sb3_ppo_steps_per_s(
-            lambda: make_sb3_vec_env("UnderwaterArmRandom-v0", num_envs=N_ENVS, hydrodynamic_info=False),
-            args.steps, args.repeats),
-        "sb3_ppo_sync_vector_64_same_env": sb3_ppo_steps_per_s(
-            lambda: gym_vec_to_sb3(sync_vector("UnderwaterArmRandom-v0", N_ENVS, hydrodynamic_info=False)),
-            args.steps, args.repeats),
-        "sb3_ppo_sync_vector_64_reacher_v5": sb3_ppo_steps_per_s(
-            lambda: gym_vec_to_sb3(sync_vector("Reacher-v5", N_ENVS)), args.steps, args.repeats),
+    def labelled(label, fn):
+        fn.label = label
+        return fn
+
+    makers = {
+        "sb3_ppo_rust_batch_64": lambda: make_sb3_vec_env("UnderwaterArmRandom-v0", num_envs=N_ENVS,
+                                                          hydrodynamic_info=False),
+        "sb3_ppo_sync_vector_64_same_env": lambda: gym_vec_to_sb3(
+            sync_vector("UnderwaterArmRandom-v0", N_ENVS, hydrodynamic_info=False)),
+        "sb3_ppo_sync_vector_64_reacher_v5": lambda: gym_vec_to_sb3(sync_vector("Reacher-v5", N_ENVS)),
     }
+    res = {k: sb3_ppo_steps_per_s(labelled(k, f), args.steps, args.repeats) for k, f in makers.items()}
     if args.cleanrl:
         res["cleanrl_style_ppo_rust_batch_64"] = cleanrl_steps_per_s(args.steps, args.repeats)
     ratios = {"rust_batch_vs_sync_same_env": res["sb3_ppo_rust_batch_64"] / res["sb3_ppo_sync_vector_64_same_env"],
               "rust_batch_vs_sync_reacher_v5": res["sb3_ppo_rust_batch_64"] / res["sb3_ppo_sync_vector_64_reacher_v5"]}
     if args.cleanrl:
         ratios["cleanrl_style_vs_sb3_rust_batch"] = res["cleanrl_style_ppo_rust_batch_64"] / res["sb3_ppo_rust_batch_64"]
-    doc = {"env_steps_per_s": res, "ratios": ratios,
+    doc = {"env_steps_per_s": res, "ratios": ratios, "cpu_us_per_env_step": CPU_US,
            "targets": {"rust_batch_vs_sync_same_env": 5.0, "cleanrl_style_vs_sb3_rust_batch": 2.0},
            "settings": {"n_envs": N_ENVS, "steps": args.steps, "repeats": args.repeats,
                         **{k: v for k, v in PPO_KW.items() if k != "verbose"}, "torch_threads": 1},
            "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()},
            "load_average_before": load0, "load_average_after": os.getloadavg()}
-    lines = ["| measurement | env-steps/s |", "|---|---:|"] + [f"| {k} | {v:,.0f} |" for k, v in res.items()]
+    lines = ["| measurement | env-steps/s | CPU µs / env-step |", "|---|---:|---:|"]
+    lines += [f"| {k} | {v:,.0f} | {CPU_US.get(k, float('nan')):.1f} |" for k, v in res.items()]
     lines += ["", "| ratio | measured | target |", "|---|---:|---:|"]
     lines += [f"| {k} | {v:.2f}× | {doc['targets'].get(k, '—')} |" for k, v in ratios.items()]
     lines += ["", f"Load average before/after: {load0} / {doc['load_average_after']}"]

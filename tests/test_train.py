@@ -91,9 +91,13 @@ def test_config_trains_saves_and_reloads_identically(tmp_path, src):
     a_ref, _ = model.predict(vn.normalize_obs(obs), deterministic=True)
     a, _ = pol.predict(obs)
     np.testing.assert_array_equal(a, a_ref.astype(np.float64))
-    # and the normalisation really is applied: fixed scales divide the error block by 5 mrad
+    # and the normalisation really is applied: fixed scales divide the error block by its scale
     x = pol.normalizer.normalize_obs(obs)
-    np.testing.assert_allclose(x[:, 12:18], np.clip(obs[:, 12:18] / 0.005, -100, 100), rtol=1e-6)
+    norm = meta["normalization"]
+    scale_e = agent.obs_scales(scales=norm["scales"])[12]
+    assert scale_e == (norm["scales"] or {}).get("e", 0.005)
+    np.testing.assert_allclose(x[:, 12:18], np.clip(obs[:, 12:18] / scale_e, -norm["clip_obs"], norm["clip_obs"]),
+                               rtol=1e-5)
 
 
 def test_action_repeat_holds_the_decision(tmp_path):

@@ -253,6 +253,7 @@ def sidecar(cfg: dict, model_path: Path, *, env_steps: int, wall_time_s: float, 
         "action_repeat": k,
         "normalization": None if norm_file is None else {
             "kind": "VecNormalize", "file": norm_file, "obs": nc["obs"], "clip_obs": nc["clip_obs"],
+            "scales": nc.get("scales"),
             "note": "apply VecNormalize.normalize_obs to the raw observation before model.predict"},
         "reward": cfg["reward"], "curriculum": cfg["curriculum"],
         "training_budget": {"env_steps": int(env_steps), "simulator_steps": int(env_steps) * k,
@@ -285,6 +286,47 @@ def save_final(model, cfg: dict, d: Path, obs_vn, *, wall_time_s: float, seed: i
     return zpath
 
 
+def save(model, cfg: dict, out: Path, stem: str, *, wall_time_s: float, seed: int, obs_vn=None) -> tuple[Path, Path]:
+    """Save a model as ``<out>/<stem>.zip`` with its sidecar ``<stem>.json`` (and
+    ``<stem>.vecnormalize.pkl`` when ``obs_vn`` is given), atomically; no replay buffer."""
+    from underwater_arm.benchmark.results import atomic_write_bytes, atomic_write_json
+
+    cfg = dict(cfg)
+    cfg.setdefault("normalize", {"obs": "none", "clip_obs": None})
+    cfg.setdefault("reward", {"kind": "env"})
+    cfg.setdefault("curriculum", [])
+    cfg["train"] = dict({"action_repeat": 1, "n_envs": 1}, **cfg["train"])
+    out.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    model.save(buf, exclude=_EXCLUDE)
+    zpath = atomic_write_bytes(out / f"{stem}.zip", buf.getvalue())
+    norm_file = None
+    if obs_vn is not None:
+        norm_file = f"{stem}.vecnormalize.pkl"
+        atomic_write_bytes(out / norm_file, _pickle_normalizer(obs_vn))
+    meta = sidecar(cfg, zpath, env_steps=model.num_timesteps, wall_time_s=wall_time_s, seed=seed, norm_file=norm_file)
+    return zpath, atomic_write_json(out / f"{stem}.json", meta)
+
+
+def progress_callback(total: int):
+    """A tqdm progress bar over env steps, as an SB3 callback (for ``model.learn`` outside train_one)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm.auto import tqdm
+
+    class Tqdm(BaseCallback):
+        def _on_training_start(self):
+            self.bar = tqdm(total=total, unit="step", unit_scale=True, desc="train")
+
+        def _on_step(self):
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self):
+            self.bar.close()
+
+    return Tqdm()
+
+
 def _pickle_normalizer(vn) -> bytes:
     """VecNormalize pickles without its venv (as ``VecNormalize.save`` does)."""
     return pickle.dumps(vn)
@@ -308,6 +350,22 @@ def save_checkpoint(model, d: Path, obs_vn, rew_vn, state: dict, replay: bool):
     atomic_write_json(c / "state.json", state)
 
 
+def _BarCallback(bar):
+    """Advance the tqdm bar after every rollout (PPO) or every few hundred batch steps."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Cb(BaseCallback):
+        def _on_step(self):
+            if self.n_calls % 256 == 0:
+                bar.update(self.model.num_timesteps - bar.n)
+            return True
+
+        def _on_rollout_end(self):
+            bar.update(self.model.num_timesteps - bar.n)
+
+    return Cb()
+
+
 def evaluate_now(model, cfg: dict, obs_vn) -> dict:
     """Held-out training-distribution episodes at 1 kHz (seeds agent.HELDOUT_SEED + i)."""
     pol = agent.TrainedPolicy(model, obs_vn, cfg["train"]["action_repeat"], cfg.get("residual"))
@@ -317,7 +375,7 @@ def evaluate_now(model, cfg: dict, obs_vn) -> dict:
 
 
 def train_one(cfg: dict, seed: int, out: Path, stem: str, *, resume: bool = False, progress: bool = True,
-              tensorboard: str | None = None, threads: int = 1) -> Path:
+              tensorboard: str | None = None, threads: int = 1, max_minutes: float | None = None) -> Path:
     import stable_baselines3 as sb3
     import torch
     from tqdm.auto import tqdm
@@ -371,8 +429,8 @@ def train_one(cfg: dict, seed: int, out: Path, stem: str, *, resume: bool = Fals
             state["stage"] = new_stage
         n0 = model.num_timesteps
         model.learn(total_timesteps=min(chunk, max(unit, total - n0)), reset_num_timesteps=False,
-                    tb_log_name=f"{stem}_s{seed}")
-        bar.update(model.num_timesteps - n0)
+                    tb_log_name=f"{stem}_s{seed}", callback=_BarCallback(bar))
+        bar.update(model.num_timesteps - bar.n)
         wall = wall0 + time.perf_counter() - t0
         ev = evaluate_now(model, cfg, obs_vn)
         state["curve"].append({"env_steps": int(model.num_timesteps), "wall_time_s": round(wall, 3), **ev})
@@ -381,6 +439,11 @@ def train_one(cfg: dict, seed: int, out: Path, stem: str, *, resume: bool = Fals
         if model.num_timesteps - last_ck >= tr["checkpoint_every"] or model.num_timesteps >= total:
             save_checkpoint(model, d, obs_vn, rew_vn, state, bool(tr.get("save_replay_buffer", False)))
             last_ck = model.num_timesteps
+        if max_minutes is not None and time.perf_counter() - t0 > 60 * max_minutes and model.num_timesteps < total:
+            save_checkpoint(model, d, obs_vn, rew_vn, state, bool(tr.get("save_replay_buffer", False)))
+            print(f"train.py: --max-minutes {max_minutes} reached at {model.num_timesteps} of {total} env steps; "
+                  f"saving what was trained (the sidecar records the steps); --resume continues", file=sys.stderr)
+            break
     bar.close()
     wall = wall0 + time.perf_counter() - t0
     zpath = save_final(model, cfg, d, obs_vn, wall_time_s=wall, seed=seed)
@@ -406,6 +469,8 @@ def main(argv=None) -> int:
     ap.add_argument("--eval-every", type=int, help="override train.eval_every")
     ap.add_argument("--tensorboard", help="TensorBoard log directory (off by default)")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    ap.add_argument("--max-minutes", type=float,
+                    help="stop after this wall time (checkpoint + model of the steps done; --resume continues)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:
@@ -433,7 +498,7 @@ def main(argv=None) -> int:
         return 2
     for s in seeds:
         train_one(cfg, s, args.out, args.stem or args.config.stem, resume=args.resume, progress=not args.no_progress,
-                  tensorboard=args.tensorboard, threads=args.threads)
+                  tensorboard=args.tensorboard, threads=args.threads, max_minutes=args.max_minutes)
     return 0
 
 

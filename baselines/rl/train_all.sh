@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Train the four RL entries with the budgets of their configs (on a 2-core machine, measured
-# with a stand-in env: SAC/TD3 about 80 env steps/s, PPO about 1000: roughly 10 + 10 + 6 + 4 min
-# plus the env's own cost), save them in baselines/rl/models/, then score them and rebuild the
-# leaderboard with benchmarks/make_entries.sh. Extra arguments go to every train.py call
-# (e.g. --steps 5000 for a smoke run, --tensorboard runs/).
+# Train every RL config of baselines/rl/configs/ on the Rust batch, all training seeds of each
+# (docs/rl.md has the budgets and how long each takes on a 2-core machine), then aggregate the
+# curves and ship the best seed of each as baselines/rl/models/<config>.zip (baselines/rl/curves.py).
+# Score them afterwards with benchmarks/make_entries.sh. Extra arguments go to every train.py call
+# (e.g. --steps 20000 for a smoke run, --resume to continue interrupted seeds).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PYTHON:-python3}
-for c in ppo sac td3 residual_sac; do
+for c in residual_ppo ppo sac td3; do
   echo "== train $c"
-  "$PY" baselines/rl/train.py --config "baselines/rl/configs/$c.toml" "$@"
+  "$PY" baselines/rl/train.py --config "baselines/rl/configs/$c.toml" --all-seeds "$@"
 done
+"$PY" baselines/rl/curves.py
