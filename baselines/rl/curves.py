@@ -44,12 +44,13 @@ def bootstrap_ci(x: np.ndarray, n_boot: int = 10_000, level: float = 0.95, seed:
 
 
 def aggregate(curves: list[list[dict]]) -> list[dict]:
-    """Align the seeds' curves on their common evaluation points (by index; env steps agree
-    between seeds of one config) and aggregate them."""
-    n = min(len(c) for c in curves)
+    """Align the seeds' curves on their evaluation points (by index: the env steps of point i
+    agree between seeds of one config) and aggregate, at each point, the seeds that reached it
+    (``n_seeds``: a seed stopped early by ``--max-minutes`` has a shorter curve)."""
+    n = max(len(c) for c in curves)
     rows = []
     for i in range(n):
-        pts = [c[i] for c in curves]
+        pts = [c[i] for c in curves if len(c) > i]
         row = {"env_steps": int(np.mean([p["env_steps"] for p in pts])),
                "wall_time_s": float(np.mean([p["wall_time_s"] for p in pts])), "n_seeds": len(pts)}
         for key in ("score", "mean_rms_error", "failures"):
@@ -76,11 +77,17 @@ def plot(rows: list[dict], per_seed: list[list[dict]], title: str, png: Path, re
         hi = np.array([r["score_ci_high"] for r in rows])
         for c in per_seed:
             ax.plot(np.array([p[xkey] for p in c]) / scale, [p["score"] for p in c], color="0.7", lw=0.8)
-        ax.plot(x, m, color="C0", lw=2, label=f"mean over {rows[0]['n_seeds']} seeds")
+        ax.plot(x, m, color="C0", lw=2, label=f"mean over the seeds ({rows[0]['n_seeds']} at the start, "
+                                               f"{rows[-1]['n_seeds']} at the end)")
         ax.fill_between(x, lo, hi, color="C0", alpha=0.25, label="95 % bootstrap CI")
+        allv = np.concatenate([lo, hi] + [[p["score"] for p in c] for c in per_seed])
+        ylo, yhi = float(allv.min()) / 1.3, float(allv.max()) * 1.3
         for i, (name, v) in enumerate(reference.items()):
-            ax.axhline(v, color=f"C{i + 1}", ls="--", lw=1, label=name)
+            if ylo / 3 <= v <= yhi * 3:   # only the references in the curve's range
+                ax.axhline(v, color=f"C{i + 1}", ls="--", lw=1, label=name)
+                ylo, yhi = min(ylo, v / 1.3), max(yhi, v * 1.3)
         ax.set_yscale("log")
+        ax.set_ylim(ylo, yhi)
         ax.set_xlabel(xlabel)
         ax.set_ylabel("held-out score (1000·CVaR₀.₂ RMS error, mrad)")
         ax.grid(True, which="both", alpha=0.3)
