@@ -262,6 +262,8 @@ def test_corrupt_or_foreign_files_give_one_line_naming_the_file(models, tmp_path
     ({"observation_normalization": {"mean": [0.0] * 3, "var": [1.0] * 3, "clip": 10.0, "epsilon": 1e-8}},
      "expected 42 numbers"),
     ({"observation_normalization": {"mean": [0.0] * 42, "var": [-1.0] * 42, "clip": 10.0, "epsilon": 1e-8}},
+     "field 'observation_normalization/var/0'"),
+    ({"observation_normalization": {"mean": [0.0] * 42, "var": [-2.0] * 42, "clip": 10.0, "epsilon": 1e-8}},
      "field 'observation_normalization'"),
     ({"residual": {"base": "my_controller.py", "bound": 0.1}}, "field 'residual'"),
     ({"residual": {"base": "pid", "bound": 0.1}, "kind": "rl"}, "field 'kind'"),

@@ -99,6 +99,13 @@ def check_sidecar(meta, file: str = "<sidecar>") -> dict:
             if len(norm[k]) != OBS_DIM:
                 raise PolicySpecError(f"{file}: field 'observation_normalization/{k}': expected {OBS_DIM} "
                                       f"numbers (one per observation entry), got {len(norm[k])}")
+        # VecNormalize divides by √(var + ε): what must be positive is var + ε (a fixed scale s is
+        # often stored as var = s² − ε, slightly negative for s² < ε).
+        bad = [i for i, v in enumerate(norm["var"]) if not v + norm["epsilon"] > 0]
+        if bad:
+            raise PolicySpecError(f"{file}: field 'observation_normalization/var/{bad[0]}': "
+                                  f"{norm['var'][bad[0]]} + epsilon {norm['epsilon']} is not > 0 "
+                                  "(the divisor √(var + epsilon) must be positive)")
     kind = meta.get("kind")
     if meta.get("residual") and kind not in (None, "residual-rl"):
         raise PolicySpecError(f"{file}: field 'kind': a policy with a 'residual' base is of kind 'residual-rl', got {kind!r}")
