@@ -247,6 +247,7 @@ def test_train_save_writes_a_small_model_and_sidecar_that_uwarm_loads(tmp_path):
     T = _train_module()
     cfg = T.load_config(REPO / "baselines" / "rl" / "configs" / "sac.toml")
     cfg["hyperparameters"].update(buffer_size=1000, learning_starts=100, batch_size=32)
+    cfg["train"]["action_repeat"] = 1   # the plain path (the held-action harness is tested in test_submission.py)
     env = gym.make("Pendulum-v1")      # a stand-in with Box spaces: the arm env is merged later
     model = T.build_model(cfg, env, seed=3)
     model.learn(total_timesteps=120, callback=T.progress_callback(120))
@@ -330,6 +331,7 @@ def test_evaluate_an_sb3_model_into_a_leaderboard_entry_with_its_budget(tmp_path
     T = _train_module()
     cfg = T.load_config(REPO / "baselines" / "rl" / "configs" / "td3.toml")
     cfg["hyperparameters"].update(buffer_size=500, learning_starts=20, batch_size=16)
+    cfg["train"]["action_repeat"] = 1
     model = T.build_model(cfg, Box42(), seed=2)
     model.learn(40)
     zpath, _ = T.save(model, cfg, tmp_path / "models", "td3", wall_time_s=2.0, seed=2)

@@ -54,6 +54,10 @@ class HeldActionPolicy:
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         if episode_start is not None and np.all(episode_start):
             self._t, self._held = 0, None
+        batch = np.shape(obs)[:-1]
+        if self._held is not None and np.shape(self._held)[:-1] != batch:
+            # A new batch shape is a new set of episodes: decide afresh.
+            self._t, self._held = 0, None
         if self._held is None or self._t % self.k == 0:
             a, self._state = self.policy.predict(obs, state=self._state, episode_start=episode_start,
                                                  deterministic=True)
