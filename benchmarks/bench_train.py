@@ -68,10 +68,10 @@ def gym_vec_to_sb3(venv):
             return [getattr(venv, name) for _ in self._get_indices(indices)]
 
         def set_attr(self, name, value, indices=None):
-            raise NotImplementedError
+            setattr(venv, name, value)
 
         def env_method(self, name, *a, indices=None, **k):
-            raise NotImplementedError
+            return [getattr(venv, name)(*a, **k) for _ in self._get_indices(indices)]
 
         def env_is_wrapped(self, wrapper_class, indices=None):
             return [False for _ in self._get_indices(indices)]
