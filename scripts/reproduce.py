@@ -340,6 +340,7 @@ average below 1): the same scores, and MPC CPU time per step 198 µs mean, 3.3 m
 100 000 steps of v1/paper (computed torque: 2.9 µs mean, 0.71 ms max). The mean fits the 1 ms
 period 5× over; the maximum does not, and no hard real-time bound is claimed: the rare long steps
 are not reproducible from run to run (29 ms, 3.8 ms and 4.3 ms maxima on the loaded machine, 3.3 ms idle), which points at the shared virtual machine rather than the solver, whose work per step is fixed (one iLQR iteration over 10 steps).
+
 MPC beats P2 by 15× and P3 by 3.3× on v1/paper (goal and moonshot met), with no failure on any
 suite; computed torque (about 3 µs per step) beats P2 by 3× but not P3. Chattering is the price:
 the MPC's normalised chattering index on v1/paper is 0.030 against P3's 0.019 and P2's 0.024
