@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from typing import Any
+
+import numpy as np
 
 from .. import errors
 from .._core import ArmModel
@@ -122,3 +125,28 @@ def reset_trajectory(options: dict[str, Any] | None) -> Any:
 def rebuild_random_trajectories(cls: type, kwargs: dict[str, Any]) -> Any:
     """Unpickling helper of :class:`RandomFourierTrajectories` (keyword-only constructor)."""
     return cls(**kwargs)
+
+
+def capture_state(env: Any, obs_attr: str) -> dict[str, Any]:
+    """The running state of a single or batched env (its Rust core's snapshot, the seeding
+    flags, the Python RNG and the last observation kept in ``env.<obs_attr>``); picklable.
+    :func:`restore_state` on an env made with the same arguments continues bit-identically."""
+    obs = getattr(env, obs_attr)
+    return {
+        "core": env._core.get_state(),
+        "seeded": env._seeded,
+        "np_random": copy.deepcopy(env._np_random),
+        "np_random_seed": env._np_random_seed,
+        "obs": None if obs is None else np.array(obs),
+    }
+
+
+def restore_state(env: Any, state: Any, obs_attr: str) -> None:
+    """Continue ``env`` from :func:`capture_state` of an env made with the same arguments."""
+    if not isinstance(state, dict) or "core" not in state:
+        raise errors.InvalidParameterError(f"state = {type(state).__name__}: expected a dict from get_state()")
+    env._core.set_state(state["core"])
+    env._seeded = bool(state["seeded"])
+    env._np_random = copy.deepcopy(state["np_random"])
+    env._np_random_seed = state["np_random_seed"]
+    setattr(env, obs_attr, None if state["obs"] is None else np.array(state["obs"]))

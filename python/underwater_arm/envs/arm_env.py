@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -12,7 +11,7 @@ from gymnasium.utils import EzPickle
 
 from .. import errors
 from .._core import _Env
-from ._util import core_kwargs, reset_trajectory, resolve_model
+from ._util import capture_state, core_kwargs, reset_trajectory, resolve_model, restore_state
 from .video import frame_stride
 
 _ACTION_KINDS = "fiu"
@@ -232,23 +231,11 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         """The running state (simulator state, RNG streams, time, temperature, trajectory,
         episode counters; picklable): :meth:`set_state` on an env made with the same arguments
         continues bit-identically. ``copy.deepcopy`` and ``pickle`` of a running env use it."""
-        return {
-            "core": self._core.get_state(),
-            "seeded": self._seeded,
-            "np_random": copy.deepcopy(self._np_random),
-            "np_random_seed": self._np_random_seed,
-            "last_obs": None if self._last_obs is None else np.array(self._last_obs),
-        }
+        return capture_state(self, "_last_obs")
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Continue from :meth:`get_state` of an env made with the same arguments."""
-        if not isinstance(state, dict) or "core" not in state:
-            raise errors.InvalidParameterError(f"state = {type(state).__name__}: expected a dict from get_state()")
-        self._core.set_state(state["core"])
-        self._seeded = bool(state["seeded"])
-        self._np_random = copy.deepcopy(state["np_random"])
-        self._np_random_seed = state["np_random_seed"]
-        self._last_obs = None if state["last_obs"] is None else np.array(state["last_obs"])
+        restore_state(self, state, "_last_obs")
 
     def __getstate__(self) -> dict[str, Any]:
         d = EzPickle.__getstate__(self)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import numpy as np
@@ -12,7 +11,7 @@ from gymnasium.vector.utils import batch_space
 
 from .. import errors
 from .._core import _BatchEnv
-from ._util import core_kwargs, reset_trajectory, resolve_model
+from ._util import capture_state, core_kwargs, reset_trajectory, resolve_model, restore_state
 
 
 class UnderwaterArmVectorEnv(VectorEnv):
@@ -237,23 +236,11 @@ class UnderwaterArmVectorEnv(VectorEnv):
         """Every env's running state (simulator states, RNG streams, times, temperatures,
         trajectories, autoreset flags; picklable): :meth:`set_state` on a batch made with the
         same arguments continues bit-identically. ``copy.deepcopy`` and ``pickle`` use it."""
-        return {
-            "core": self._core.get_state(),
-            "seeded": self._seeded,
-            "np_random": copy.deepcopy(self._np_random),
-            "np_random_seed": self._np_random_seed,
-            "obs": None if self._obs is None else np.array(self._obs),
-        }
+        return capture_state(self, "_obs")
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Continue from :meth:`get_state` of a batch made with the same arguments."""
-        if not isinstance(state, dict) or "core" not in state:
-            raise errors.InvalidParameterError(f"state = {type(state).__name__}: expected a dict from get_state()")
-        self._core.set_state(state["core"])
-        self._seeded = bool(state["seeded"])
-        self._np_random = copy.deepcopy(state["np_random"])
-        self._np_random_seed = state["np_random_seed"]
-        self._obs = None if state["obs"] is None else np.array(state["obs"])
+        restore_state(self, state, "_obs")
 
     def __getstate__(self) -> dict[str, Any]:
         return {"kwargs": self._kwargs, "state": self.get_state()}
