@@ -378,6 +378,19 @@ fn build(kind: &str, gains: Option<&str>, model: Option<&IdentifiedModel>) -> Py
     }
 }
 
+/// The seeds and the env of a fast-path `run_episodes` call: `_Env(model, **kwargs)` without the
+/// (opt-in) hydrodynamic info, which the episode records do not use.
+pub(crate) fn fast_path_env<'py>(
+    seeds: &Bound<'py, PyAny>,
+    model: &Bound<'py, ArmModel>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<(Vec<u64>, uwarm_envs::Env)> {
+    let seeds = crate::env::seed_list(seeds, "seeds")?;
+    let mut env = crate::env::make_env(model, kwargs)?;
+    env.compute_hydrodynamics = false;
+    Ok((seeds, env))
+}
+
 pub(crate) fn episode_dict<'py>(py: Python<'py>, e: &uwarm_envs::Episode, keep: bool) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let m = &e.metrics;
@@ -497,9 +510,7 @@ impl Controller {
         record: bool,
         kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyList>> {
-        let seeds = crate::env::seed_list(seeds, "seeds")?;
-        let mut env = crate::env::make_env(model, kwargs)?;
-        env.compute_hydrodynamics = false;
+        let (seeds, env) = fast_path_env(seeds, model, kwargs)?;
         let template = &self.template;
         let res = py.detach(|| uwarm_envs::run_episodes(&**template, &env, &seeds)).map_err(to_py)?;
         let out = PyList::empty(py);

@@ -223,9 +223,7 @@ impl ModelBasedController {
         record: bool,
         kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyList>> {
-        let seeds = crate::env::seed_list(seeds, "seeds")?;
-        let mut env = crate::env::make_env(model, kwargs)?;
-        env.compute_hydrodynamics = false;
+        let (seeds, env) = crate::control::fast_path_env(seeds, model, kwargs)?;
         let template = &self.template;
         let res: Vec<core::Result<(uwarm_envs::Episode, SolveTime)>> = py.detach(|| {
             seeds
