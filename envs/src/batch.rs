@@ -14,6 +14,7 @@ use crate::env::{Env, StepResult};
 use crate::workers::{Rows, RowsMut, SplitFront, Workers};
 use std::sync::Arc;
 use uwarm_core::error::{check_finite, check_len};
+use uwarm_core::scalar::LANES;
 use uwarm_core::{Error, FourierTrajectory, Model, Result};
 
 use crate::config::ScenarioConfig;
@@ -365,39 +366,71 @@ impl BatchEnv {
 }
 
 /// Step `envs` (autoresetting those flagged) with their rows of `actions`, writing their rows
-/// of `out`; stops at the first error.
+/// of `out`; stops at the first error. The envs that step go in packs of [`LANES`]
+/// ([`Env::step_pack`]: SIMD lanes when they share their episode model), the others reset.
 fn step_rows(envs: &mut [Env], flags: &mut [bool], actions: &[f64], out: BatchOut<'_>, d: usize, dof: usize) -> Result<()> {
+    // Autoresets first: an env that resets does not step (NEXT_STEP autoreset).
     for (k, env) in envs.iter_mut().enumerate() {
-        let obs = &mut out.obs[k * d..(k + 1) * d];
-        let rows = k * dof..(k + 1) * dof;
-        if flags[k] {
-            env.reset(None, None, obs)?;
-            flags[k] = false;
-            out.reward[k] = 0.0;
-            out.terminated[k] = false;
-            out.truncated[k] = false;
-            out.has_info[k] = false;
-            for v in [&mut *out.tracking_error, &mut *out.tau, &mut *out.disturbance_torque, &mut *out.friction_torque, &mut *out.hydrodynamic_torque] {
-                v[rows.clone()].fill(0.0);
-            }
-            out.reward_tracking[k] = 0.0;
-            out.reward_effort[k] = 0.0;
+        if !flags[k] {
             continue;
         }
-        let StepResult { reward, terminated, truncated } = env.step(&actions[rows.clone()], obs)?;
-        flags[k] = terminated || truncated;
-        out.reward[k] = reward;
-        out.terminated[k] = terminated;
-        out.truncated[k] = truncated;
-        out.has_info[k] = true;
-        let i = &env.info;
-        out.tracking_error[rows.clone()].copy_from_slice(&i.tracking_error);
-        out.tau[rows.clone()].copy_from_slice(&i.tau);
-        out.disturbance_torque[rows.clone()].copy_from_slice(&i.disturbance_torque);
-        out.friction_torque[rows.clone()].copy_from_slice(&i.friction_torque);
-        out.hydrodynamic_torque[rows].copy_from_slice(&i.hydrodynamic_torque);
-        out.reward_tracking[k] = i.reward_tracking;
-        out.reward_effort[k] = i.reward_effort;
+        let rows = k * dof..(k + 1) * dof;
+        env.reset(None, None, &mut out.obs[k * d..(k + 1) * d])?;
+        out.reward[k] = 0.0;
+        out.terminated[k] = false;
+        out.truncated[k] = false;
+        out.has_info[k] = false;
+        for v in [&mut *out.tracking_error, &mut *out.tau, &mut *out.disturbance_torque, &mut *out.friction_torque, &mut *out.hydrodynamic_torque] {
+            v[rows.clone()].fill(0.0);
+        }
+        out.reward_tracking[k] = 0.0;
+        out.reward_effort[k] = 0.0;
     }
-    Ok(())
+    // The others, in packs of up to LANES (rows in order; the envs just reset are skipped and
+    // their flag cleared).
+    let mut rows = envs.iter_mut().zip(out.obs.chunks_mut(d)).zip(actions.chunks(dof)).zip(flags.iter_mut()).enumerate().filter_map(
+        |(k, (((env, obs), action), flag))| {
+            if *flag {
+                *flag = false;
+                None
+            } else {
+                Some((k, env, obs, action, flag))
+            }
+        },
+    );
+    loop {
+        let mut index = [usize::MAX; LANES];
+        let mut flag: [Option<&mut bool>; LANES] = Default::default();
+        let mut pack: [Option<(&mut Env, &[f64], &mut [f64])>; LANES] = Default::default();
+        for ((slot, ix), fl) in pack.iter_mut().zip(index.iter_mut()).zip(flag.iter_mut()) {
+            if let Some((k, env, obs, action, f)) = rows.next() {
+                *slot = Some((env, action, obs));
+                *ix = k;
+                *fl = Some(f);
+            }
+        }
+        if pack[0].is_none() {
+            return Ok(());
+        }
+        let mut results: [Result<StepResult>; LANES] = std::array::from_fn(|_| Ok(StepResult { reward: 0.0, terminated: false, truncated: false }));
+        Env::step_pack(&mut pack, &mut results);
+        for (((slot, r), &k), fl) in pack.iter().zip(results).zip(&index).zip(flag) {
+            let (Some((env, _, _)), Some(fl)) = (slot, fl) else { continue };
+            let StepResult { reward, terminated, truncated } = r?;
+            let rows = k * dof..(k + 1) * dof;
+            *fl = terminated || truncated;
+            out.reward[k] = reward;
+            out.terminated[k] = terminated;
+            out.truncated[k] = truncated;
+            out.has_info[k] = true;
+            let i = &env.info;
+            out.tracking_error[rows.clone()].copy_from_slice(&i.tracking_error);
+            out.tau[rows.clone()].copy_from_slice(&i.tau);
+            out.disturbance_torque[rows.clone()].copy_from_slice(&i.disturbance_torque);
+            out.friction_torque[rows.clone()].copy_from_slice(&i.friction_torque);
+            out.hydrodynamic_torque[rows].copy_from_slice(&i.hydrodynamic_torque);
+            out.reward_tracking[k] = i.reward_tracking;
+            out.reward_effort[k] = i.reward_effort;
+        }
+    }
 }

@@ -16,6 +16,7 @@ use rand_distr::{Distribution, StandardNormal};
 use std::sync::Arc;
 use uwarm_core::error::{check_len, check_vec};
 use uwarm_core::observation::{base_len, write_observation};
+use uwarm_core::scalar::LANES;
 use uwarm_core::{Effects, Error, FourierTrajectory, Model, Result, Simulator};
 
 /// XOR applied to an episode seed to seed its scenario stream (random trajectory, domain
@@ -108,6 +109,17 @@ pub struct StepResult {
     pub terminated: bool,
     /// End of the episode's steps.
     pub truncated: bool,
+}
+
+/// What one env step carries from frame to frame (frame skip).
+#[derive(Debug, Clone, Copy, Default)]
+struct Frames {
+    /// Simulator steps taken.
+    done: usize,
+    diverged: bool,
+    violated: bool,
+    /// An error (not a divergence) ended the step.
+    failed: bool,
 }
 
 /// One environment.
@@ -376,6 +388,77 @@ impl Env {
     /// Errors: wrong length or non-finite action; step before reset or after the episode
     /// ended (`Error::State`). Divergence is not an error: it terminates the episode.
     pub fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<StepResult> {
+        self.begin_step(action, obs.len())?;
+        let mut fr = Frames::default();
+        for _ in 0..self.config.frame_skip {
+            let r = self.sim.step(&self.tau_cmd).map(|_| ());
+            if !self.end_frame(r, &mut fr)? {
+                break;
+            }
+        }
+        Ok(self.finish_step(action, obs, &fr))
+    }
+
+    /// Step up to [`LANES`] envs together (the `None` slots are empty): each simulator step of
+    /// the envs that share their episode model is one pack of SIMD lanes
+    /// ([`Simulator::step_pack`]). Every env ends bit for bit as [`Env::step`] leaves it, and
+    /// `results[k]` is what `Env::step` returns.
+    pub fn step_pack(envs: &mut [Option<(&mut Env, &[f64], &mut [f64])>; LANES], results: &mut [Result<StepResult>; LANES]) {
+        let mut frames = [Frames::default(); LANES];
+        let mut live = [false; LANES];
+        let mut skip = 0;
+        for (l, e) in envs.iter_mut().enumerate() {
+            if let Some((env, action, obs)) = e {
+                match env.begin_step(action, obs.len()) {
+                    Ok(()) => {
+                        live[l] = true;
+                        skip = skip.max(env.config.frame_skip);
+                    }
+                    Err(err) => results[l] = Err(err),
+                }
+            }
+        }
+        let mut sim_results: [uwarm_core::Result<()>; LANES] = std::array::from_fn(|_| Ok(()));
+        for f in 0..skip {
+            let mut sims: [Option<(&mut Simulator, &[f64])>; LANES] = Default::default();
+            for ((slot, e), &on) in sims.iter_mut().zip(envs.iter_mut()).zip(&live) {
+                if let (true, Some((env, _, _))) = (on, e) {
+                    if f < env.config.frame_skip {
+                        let env = &mut **env;
+                        *slot = Some((&mut env.sim, &env.tau_cmd[..]));
+                    }
+                }
+            }
+            let stepped: [bool; LANES] = std::array::from_fn(|l| sims[l].is_some());
+            Simulator::step_pack(&mut sims, &mut sim_results);
+            for l in 0..LANES {
+                if !stepped[l] {
+                    continue;
+                }
+                let env = &mut *envs[l].as_mut().unwrap().0;
+                let r = std::mem::replace(&mut sim_results[l], Ok(()));
+                match env.end_frame(r, &mut frames[l]) {
+                    Ok(true) => {}
+                    Ok(false) => live[l] = false,
+                    Err(err) => {
+                        live[l] = false;
+                        frames[l].failed = true;
+                        results[l] = Err(err);
+                    }
+                }
+            }
+        }
+        for (l, e) in envs.iter_mut().enumerate() {
+            if let Some((env, action, obs)) = e {
+                if !frames[l].failed && results[l].is_ok() {
+                    results[l] = Ok(env.finish_step(action, obs, &frames[l]));
+                }
+            }
+        }
+    }
+
+    /// The checks and the set-up of [`Env::step`], before the simulator steps.
+    fn begin_step(&mut self, action: &[f64], obs_len: usize) -> Result<()> {
         match self.status {
             Status::NotReset => return Err(Error::State("step() called before reset()".into())),
             Status::Done => {
@@ -385,48 +468,57 @@ impl Env {
         }
         let n = self.dof();
         check_vec("action", action, n)?;
-        check_len("obs", obs, self.obs_dim)?;
+        if obs_len != self.obs_dim {
+            return Err(Error::SizeMismatch { name: "obs".into(), expected: self.obs_dim, got: obs_len });
+        }
         for ((t, a), m) in self.tau_cmd.iter_mut().zip(action).zip(&self.tau_max) {
             *t = a * m;
         }
         self.info.clear();
         self.divergence = None;
-        let mut done = 0usize;
-        let mut diverged = false;
-        let mut violated = false;
-        for _ in 0..self.config.frame_skip {
-            done += 1;
-            match self.sim.step(&self.tau_cmd) {
-                Ok(rec) => {
-                    violated = rec.joint_limit_violated;
-                    for i in 0..n {
-                        self.info.tau[i] += rec.tau_applied[i];
-                        self.info.disturbance_torque[i] += rec.disturbance[i];
+        Ok(())
+    }
+
+    /// Take one simulator step's result into the info (frame skip: summed, averaged at the
+    /// end); returns whether the next frame runs (not after a joint-limit violation or a
+    /// divergence, which ends the episode).
+    fn end_frame(&mut self, r: uwarm_core::Result<()>, fr: &mut Frames) -> Result<bool> {
+        let n = self.dof();
+        fr.done += 1;
+        match r {
+            Ok(()) => {
+                let rec = &self.sim.last;
+                fr.violated = rec.joint_limit_violated;
+                for i in 0..n {
+                    self.info.tau[i] += rec.tau_applied[i];
+                    self.info.disturbance_torque[i] += rec.disturbance[i];
+                    self.info.friction_torque[i] += rec.friction[i];
+                }
+                if self.compute_hydrodynamics {
+                    self.add_hydrodynamic_torque()?;
+                }
+                Ok(!fr.violated)
+            }
+            Err(e @ (Error::Divergence { .. } | Error::NotPositiveDefinite { .. })) => {
+                fr.diverged = true;
+                self.divergence = Some(e.to_string());
+                let rec = &self.sim.last;
+                for i in 0..n {
+                    self.info.tau[i] += rec.tau_applied[i];
+                    self.info.disturbance_torque[i] += rec.disturbance[i];
+                    if rec.friction[i].is_finite() {
                         self.info.friction_torque[i] += rec.friction[i];
                     }
-                    if self.compute_hydrodynamics {
-                        self.add_hydrodynamic_torque()?;
-                    }
-                    if violated {
-                        break;
-                    }
                 }
-                Err(e @ (Error::Divergence { .. } | Error::NotPositiveDefinite { .. })) => {
-                    diverged = true;
-                    self.divergence = Some(e.to_string());
-                    let rec = &self.sim.last;
-                    for i in 0..n {
-                        self.info.tau[i] += rec.tau_applied[i];
-                        self.info.disturbance_torque[i] += rec.disturbance[i];
-                        if rec.friction[i].is_finite() {
-                            self.info.friction_torque[i] += rec.friction[i];
-                        }
-                    }
-                    break;
-                }
-                Err(e) => return Err(e),
+                Ok(false)
             }
+            Err(e) => Err(e),
         }
+    }
+
+    /// The observation, reward and flags of [`Env::step`] after its simulator steps.
+    fn finish_step(&mut self, action: &[f64], obs: &mut [f64], fr: &Frames) -> StepResult {
+        let Frames { done, diverged, violated, .. } = *fr;
         if done > 1 {
             let k = 1.0 / done as f64;
             for v in [&mut self.info.tau, &mut self.info.disturbance_torque, &mut self.info.friction_torque, &mut self.info.hydrodynamic_torque] {
@@ -460,7 +552,7 @@ impl Env {
         if terminated || truncated {
             self.status = Status::Done;
         }
-        Ok(StepResult { reward, terminated, truncated })
+        StepResult { reward, terminated, truncated }
     }
 
     /// Add the last simulator step's drag + added-mass + buoyancy torque (eqs. (18)–(24)) to

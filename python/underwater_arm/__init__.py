@@ -17,6 +17,7 @@ from ._core import (
     Simulator,
     TemperatureSchedule,
     __version__,
+    simd_mode,
 )
 from .errors import UnderwaterArmError
 from .envs import RandomFourierTrajectories, UnderwaterArmEnv, UnderwaterArmVectorEnv, register_envs
@@ -32,5 +33,6 @@ __all__ = [
     "errors",
     "evaluate",
     "policies",
+    "simd_mode",
     "__version__",
 ]

@@ -5,7 +5,7 @@
 //! at rest; above |q̇| = `linear_above` the power law continues linearly (C¹), so that an
 //! exploring agent cannot reach absurd torques.
 
-use crate::scalar::{c, Real};
+use crate::scalar::{c, pick, Lane};
 
 /// How the viscous power is taken.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -99,37 +99,27 @@ impl Friction {
     }
 
     /// The viscous shape g(|q̇|) = |q̇|^δ (or normalised), with its derivative, continued
-    /// linearly (C¹) above `linear_above`. Generic over the scalar (f64, dual numbers); the
-    /// branches test real values.
-    #[inline]
-    fn shape<T: Real>(&self, speed: T, delta: T) -> (T, T) {
+    /// linearly (C¹) above `linear_above`. Generic over the scalar (f64, dual numbers, lanes);
+    /// the branches test real values, lane by lane ([`pick`]: for one lane they stay branches).
+    #[inline(always)]
+    fn shape<T: Lane>(&self, speed: T, delta: T) -> (T, T) {
         let scale: T = c(match self.law {
             FrictionLaw::Literal => 1.0,
             FrictionLaw::Normalized { omega_ref } => 1.0 / omega_ref,
         });
-        let one = T::one();
-        let power = |x: T| -> (T, T) {
-            let xs = x * scale;
-            if xs <= T::zero() {
-                let d0 = if delta < one {
-                    c(f64::MAX.sqrt())
-                } else if delta == one {
-                    scale
-                } else {
-                    T::zero()
-                };
-                return (T::zero(), d0);
-            }
-            let p = xs.powf(delta);
-            (p, delta * p / xs * scale)
-        };
+        let (one, zero) = (T::one(), T::zero());
         let lin: T = c(self.linear_above);
-        if speed <= lin {
-            power(speed)
-        } else {
-            let (g0, d0) = power(lin);
-            (g0 + d0 * (speed - lin), d0)
-        }
+        // Eq. (17) below the continuation point, at it above.
+        let below = speed.simd_le(lin);
+        let x = pick(below, || speed, || lin);
+        let xs = x * scale;
+        let at_zero = xs.simd_le(zero);
+        // The slope of x^δ at x = 0: unbounded (δ < 1), the scale (δ = 1) or 0 (δ > 1).
+        let d_zero = || pick(delta.simd_lt(one), || c(f64::MAX.sqrt()), || pick(delta.simd_eq(one), || scale, || zero));
+        let p = pick(at_zero, || zero, || xs.simd_powf(delta));
+        let d = pick(at_zero, d_zero, || delta * p / xs * scale);
+        // C¹ linear continuation above `linear_above`.
+        (pick(below, || p, || p + d * (speed - lin)), d)
     }
 
     /// Friction torque τ_f(q̇, K) (N·m), eq. (14), and its slope ∂τ_f/∂q̇ ≥ 0 (N·m·s/rad)
@@ -142,21 +132,21 @@ impl Friction {
     /// [`Friction::torque_and_slope`] for any scalar type (f64, dual numbers for exact
     /// derivatives): eq. (14) with (15)–(17); tanh(q̇/ε) for sgn, the linear continuation above
     /// `linear_above`. The slope is clamped at 0 from below.
-    #[inline]
-    pub fn torque_and_slope_t<T: Real>(&self, qd: T, k: T) -> (T, T) {
+    #[inline(always)]
+    pub fn torque_and_slope_t<T: Lane>(&self, qd: T, k: T) -> (T, T) {
         let fc = c::<T>(self.coulomb[0]) + c::<T>(self.coulomb[1]) * k;
         let fv = c::<T>(self.viscous[0]) + c::<T>(self.viscous[1]) * k;
         let delta = c::<T>(self.exponent[0]) + c::<T>(self.exponent[1]) * k;
-        let speed = qd.abs();
+        let speed = qd.simd_abs();
         let (g, dg) = self.shape(speed, delta);
         let level = fc + fv * g;
         let eps: T = c(self.epsilon);
-        let t = (qd / eps).tanh();
+        let t = (qd / eps).simd_tanh();
         let sech2 = T::one() - t * t;
         let tau = level * t;
         // d/dq̇ [level(|q̇|) tanh(q̇/ε)] = fv g'(|q̇|) sgn(q̇) tanh + level sech²/ε
-        let slope = fv * dg * t.abs() + level * sech2 / eps;
-        (tau, slope.max(T::zero()))
+        let slope = fv * dg * t.simd_abs() + level * sech2 / eps;
+        (tau, slope.simd_max(T::zero()))
     }
 
     /// Friction torque τ_f(q̇, K) (N·m), eq. (14).
@@ -167,7 +157,7 @@ impl Friction {
 
     /// [`Friction::torque`] for any scalar type.
     #[inline]
-    pub fn torque_t<T: Real>(&self, qd: T, k: T) -> T {
+    pub fn torque_t<T: Lane>(&self, qd: T, k: T) -> T {
         self.torque_and_slope_t(qd, k).0
     }
 }

@@ -1,4 +1,4 @@
-//! The dynamics algorithms written once, generic over the scalar [`Real`] (docs/model.md §2–§7):
+//! The dynamics algorithms written once, generic over the scalar [`Lane`] (docs/model.md §2–§7):
 //! joint rotations, the recursive Newton–Euler pass with rotor, friction, Morison drag,
 //! Kirchhoff added mass and buoyancy ([`rnea_into`]), the composite-rigid-body mass matrix
 //! ([`crba_into`]) and the semi-implicit step of docs/model.md §7 ([`semi_implicit`]).
@@ -12,8 +12,8 @@
 use crate::error::{Error, Result};
 use crate::hydro::skew;
 use crate::model::{Effects, Model};
-use crate::scalar::{c, c3, c33, c66, Real};
-use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+use crate::scalar::{c, c3, c33, c66, Lane, Real};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, SimdBool, Vector3, Vector6};
 
 pub(crate) const RIGID: usize = 0;
 pub(crate) const BUOY: usize = 1;
@@ -22,7 +22,7 @@ pub(crate) const ADDED: usize = 3;
 
 /// Link-space workspace of the generic algorithms (one entry per link), allocated once.
 #[derive(Debug, Clone)]
-pub struct Workspace<T: Real> {
+pub struct Workspace<T: Lane> {
     /// ^{i−1}R_i of the last pass.
     pub rotation: Vec<Matrix3<T>>,
     force: Vec<[Vector3<T>; 4]>,
@@ -33,13 +33,13 @@ pub struct Workspace<T: Real> {
 /// The blocks of a symmetric (linear, angular) spatial inertia the CRBA reads:
 /// [[a, b], [bᵀ, c]] (the lower-left block is never needed).
 #[derive(Debug, Clone, Copy)]
-struct Composite<T: Real> {
+struct Composite<T: Lane> {
     a: Matrix3<T>,
     b: Matrix3<T>,
     c: Matrix3<T>,
 }
 
-impl<T: Real> Composite<T> {
+impl<T: Lane> Composite<T> {
     #[inline]
     fn of(m: &Matrix6<f64>) -> Self {
         Composite {
@@ -50,7 +50,7 @@ impl<T: Real> Composite<T> {
     }
 }
 
-impl<T: Real> Workspace<T> {
+impl<T: Lane> Workspace<T> {
     /// Workspace for `model`.
     pub fn new(model: &Model) -> Self {
         let n = model.dof();
@@ -75,30 +75,66 @@ pub struct Pass {
 }
 
 /// Rotation by angle `q` about the unit `axis` (Rodrigues), for any scalar.
-#[inline]
-pub fn axis_rotation<T: Real>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
-    let (s, co) = q.sin_cos();
+#[inline(always)]
+pub fn axis_rotation<T: Lane>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
+    let (s, co) = q.simd_sin_cos();
     let (o, z) = (T::one(), T::zero());
     if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
         return Matrix3::new(co, -s, z, s, co, z, z, z, o);
     }
     let k: Matrix3<T> = c33(&skew(axis));
-    Matrix3::identity() + k * s + k * k * (o - co)
+    Matrix3::identity() + k * s + mm(&k, &k) * (o - co)
+}
+
+/// A x for fixed sizes, with the operations of nalgebra's `A * x` for f64 in their order (y =
+/// A₀ x₀, then y += A_j x_j column by column), so the same bits; always inlined, so that
+/// packs of lanes do not pay a call and gemv's α·, β· products.
+#[inline(always)]
+pub(crate) fn mv<T: Lane, const R: usize, const C: usize>(a: &SMatrix<T, R, C>, x: &SVector<T, C>) -> SVector<T, R> {
+    let mut y = SVector::<T, R>::from_fn(|i, _| a[(i, 0)] * x[0]);
+    for j in 1..C {
+        for i in 0..R {
+            y[i] = a[(i, j)] * x[j] + y[i];
+        }
+    }
+    y
+}
+
+/// A B for fixed sizes, column by column as [`mv`] (nalgebra's order: the same bits).
+#[inline(always)]
+pub(crate) fn mm<T: Lane, const R: usize, const K: usize, const C: usize>(a: &SMatrix<T, R, K>, b: &SMatrix<T, K, C>) -> SMatrix<T, R, C> {
+    let mut out = SMatrix::<T, R, C>::zeros();
+    for j in 0..C {
+        out.set_column(j, &mv(a, &b.column(j).into_owned()));
+    }
+    out
+}
+
+/// `a` where `cond`, else `b`, lane by lane (for one lane: `if cond { a } else { b }`).
+#[inline(always)]
+fn keep_where<T: Lane>(cond: T::SimdBool, a: Vector3<T>, b: Vector3<T>) -> Vector3<T> {
+    if cond.all() {
+        a
+    } else if cond.none() {
+        b
+    } else {
+        a.zip_map(&b, |x, y| x.select(cond, y))
+    }
 }
 
 /// ^{i−1}R_i for every joint into `ws.rotation`.
-#[inline]
-pub fn joint_rotations<T: Real>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
+#[inline(always)]
+pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
     for (i, j) in model.joints.iter().enumerate() {
         let p = c33::<T>(&j.placement_rotation);
         ws.rotation[i] = if j.axis.x == 0.0 && j.axis.y == 0.0 && j.axis.z == 1.0 {
             // P·Rz(q) by columns, the zero and unit entries of Rz skipped: the same sums as the
             // full product, bit for bit.
-            let (s, co) = q[i].sin_cos();
+            let (s, co) = q[i].simd_sin_cos();
             let (c0, c1) = (p.column(0), p.column(1));
             Matrix3::from_columns(&[c0 * co + c1 * s, c1 * co - c0 * s, p.column(2).into_owned()])
         } else {
-            p * axis_rotation(&j.axis, q[i])
+            mm(&p, &axis_rotation(&j.axis, q[i]))
         };
     }
 }
@@ -108,7 +144,24 @@ pub fn joint_rotations<T: Real>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
 /// `pass.separate`, `parts` receives [rigid body, buoyancy, drag, added mass, rotor, friction]
 /// per joint (they sum to `tau`). q, v, a, tau: length dof; sizes are the caller's duty.
 #[allow(clippy::too_many_arguments)]
-pub fn rnea_into<T: Real>(
+pub fn rnea_into<T: Lane>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    q: &[T],
+    v: &[T],
+    a: &[T],
+    temperature: T,
+    pass: Pass,
+    tau: &mut [T],
+    parts: Option<&mut [[T; 6]]>,
+) {
+    rnea_body(model, ws, q, v, a, temperature, pass, tau, parts)
+}
+
+/// [`rnea_into`], always inlined (into the step of a pack compiled for wider registers).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rnea_body<T: Lane>(
     model: &Model,
     ws: &mut Workspace<T>,
     q: &[T],
@@ -154,7 +207,7 @@ pub fn rnea_into<T: Real>(
         let mut m = [z3; 4];
         // Rigid body about the frame origin, eqs. (7)–(8) moved from the COM to the origin.
         f[RIGID] = (acc + al.cross(&com) + w.cross(&w.cross(&com))) * mass;
-        m[RIGID] = io * al + w.cross(&(io * w)) + com.cross(&acc) * mass;
+        m[RIGID] = mv(&io, &al) + w.cross(&mv(&io, &w)) + com.cross(&acc) * mass;
         if pass.gravity {
             // Weight m g at the COM, eq. (6) without the base-acceleration trick (docs/model.md §5).
             let weight = g_local * mass;
@@ -177,11 +230,15 @@ pub fn rnea_into<T: Real>(
                     let vk = vel + w.cross(&r) - vc;
                     let u = vk - cax * cax.dot(&vk);
                     let speed = u.norm();
-                    // |u| u is C¹ with zero derivative at u = 0 (where √ is not): skip the strip.
-                    if speed > T::zero() {
+                    // |u| u is C¹ with zero derivative at u = 0 (where √ is not): skip the strip
+                    // (lane by lane: the sums of a lane at rest are kept as they were).
+                    let moving = speed.simd_gt(T::zero());
+                    if moving.any() {
                         let fk = u * (c::<T>(k * wk) * speed);
-                        f[slot(DRAG)] += fk;
-                        m[slot(DRAG)] += r.cross(&fk);
+                        let (fd, md) = (f[slot(DRAG)], m[slot(DRAG)]);
+                        let (fs, ms) = (fd + fk, md + r.cross(&fk));
+                        f[slot(DRAG)] = keep_where(moving, fs, fd);
+                        m[slot(DRAG)] = keep_where(moving, ms, md);
                     }
                 }
             }
@@ -192,10 +249,10 @@ pub fn rnea_into<T: Real>(
                 let nu = Vector6::new(vr.x, vr.y, vr.z, w.x, w.y, w.z);
                 let dv = acc - w.cross(&vr);
                 let dnu = Vector6::new(dv.x, dv.y, dv.z, al.x, al.y, al.z);
-                let h = lam * nu;
+                let h = mv(&lam, &nu);
                 let hl = Vector3::new(h[0], h[1], h[2]);
                 let ha = Vector3::new(h[3], h[4], h[5]);
-                let fa = lam * dnu;
+                let fa = mv(&lam, &dnu);
                 f[slot(ADDED)] += Vector3::new(fa[0], fa[1], fa[2]) + w.cross(&hl);
                 m[slot(ADDED)] += Vector3::new(fa[3], fa[4], fa[5]) + w.cross(&ha) + vr.cross(&hl);
             }
@@ -209,8 +266,8 @@ pub fn rnea_into<T: Real>(
         let r = ws.rotation[i + 1];
         let p = c3::<T>(&model.joints[i + 1].placement_translation);
         for e in 0..slots {
-            let fc = r * ws.force[i + 1][e];
-            let mc = r * ws.moment[i + 1][e] + p.cross(&fc);
+            let fc = mv(&r, &ws.force[i + 1][e]);
+            let mc = mv(&r, &ws.moment[i + 1][e]) + p.cross(&fc);
             ws.force[i][e] += fc;
             ws.moment[i][e] += mc;
         }
@@ -236,27 +293,27 @@ pub fn rnea_into<T: Real>(
 
 /// [p]× m, column by column as cross products (the zero entries of [p]× skipped: the same
 /// sums as the full product, bit for bit).
-#[inline]
-fn skew_mul<T: Real>(p: &Vector3<T>, m: &Matrix3<T>) -> Matrix3<T> {
+#[inline(always)]
+fn skew_mul<T: Lane>(p: &Vector3<T>, m: &Matrix3<T>) -> Matrix3<T> {
     let (a, b, cc) = (p.cross(&m.column(0)), p.cross(&m.column(1)), p.cross(&m.column(2)));
     Matrix3::from_columns(&[a, b, cc])
 }
 
 /// m [p]×, column by column (the zero entries of [p]× skipped).
-#[inline]
-fn mul_skew<T: Real>(m: &Matrix3<T>, p: &Vector3<T>) -> Matrix3<T> {
+#[inline(always)]
+fn mul_skew<T: Lane>(m: &Matrix3<T>, p: &Vector3<T>) -> Matrix3<T> {
     let (c0, c1, c2) = (m.column(0), m.column(1), m.column(2));
     Matrix3::from_columns(&[c1 * p.z - c2 * p.y, c2 * p.x - c0 * p.z, c0 * p.y - c1 * p.x])
 }
 
 /// Congruence X_iᵀ I X_i: a (linear, angular) spatial inertia of frame i expressed in its
 /// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent; added to `parent`.
-#[inline]
-fn add_inertia_to_parent<T: Real>(child: &Composite<T>, r: &Matrix3<T>, p: &Vector3<f64>, parent: &mut Composite<T>) {
+#[inline(always)]
+fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, r: &Matrix3<T>, p: &Vector3<f64>, parent: &mut Composite<T>) {
     let rt = r.transpose();
-    let a = r * child.a * rt;
-    let b = r * child.b * rt;
-    let cc = r * child.c * rt;
+    let a = mm(&mm(r, &child.a), &rt);
+    let b = mm(&mm(r, &child.b), &rt);
+    let cc = mm(&mm(r, &child.c), &rt);
     let p = c3::<T>(p);
     let pa_bt = skew_mul(&p, &a) + b.transpose();
     parent.a += a;
@@ -266,7 +323,13 @@ fn add_inertia_to_parent<T: Real>(child: &Composite<T>, r: &Matrix3<T>, p: &Vect
 
 /// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
 /// matrix M_RB(q) + M_A(q) + diag(I_motor) (kg·m²) into `mass`, column-major dof × dof.
-pub fn crba_into<T: Real>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
+pub fn crba_into<T: Lane>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
+    crba_body(model, ws, mass)
+}
+
+/// [`crba_into`], always inlined (into the step of a pack compiled for wider registers).
+#[inline(always)]
+fn crba_body<T: Lane>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
     let n = model.dof();
     for i in 0..n {
         let mut ci = Composite::of(&model.rigid_inertia[i]);
@@ -286,14 +349,14 @@ pub fn crba_into<T: Real>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) 
     for i in 0..n {
         let axis = c3::<T>(&model.joints[i].axis);
         let ic = &ws.composite[i];
-        let mut f = ic.b * axis;
-        let mut m = ic.c * axis;
+        let mut f = mv(&ic.b, &axis);
+        let mut m = mv(&ic.c, &axis);
         // Rotor inertia on the diagonal, eqs. (13), (33).
         mass[i + i * n] = axis.dot(&m) + c::<T>(model.joints[i].armature);
         for j in (1..=i).rev() {
             let r = ws.rotation[j];
-            let fp = r * f;
-            m = r * m + c3::<T>(&model.joints[j].placement_translation).cross(&fp);
+            let fp = mv(&r, &f);
+            m = mv(&r, &m) + c3::<T>(&model.joints[j].placement_translation).cross(&fp);
             f = fp;
             let mji = c3::<T>(&model.joints[j - 1].axis).dot(&m);
             mass[(j - 1) + i * n] = mji;
@@ -311,12 +374,24 @@ pub fn crba_into<T: Real>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) 
 /// bit for bit. Fails with `NotPositiveDefinite` if a pivot is not positive (or not a number).
 #[inline]
 pub fn spd_solve<T: Real, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option<&SVector<T, N>>, rhs: &mut SVector<T, N>) -> Result<()> {
+    if spd_solve_lanes(mass, extra, rhs) {
+        return Err(Error::NotPositiveDefinite { what: "mass matrix".into() });
+    }
+    Ok(())
+}
+
+/// [`spd_solve`] lane by lane: returns the mask of the lanes whose matrix is not positive
+/// definite; their `rhs` is left as it was, as `spd_solve` leaves it on failure. The other lanes
+/// are solved exactly as `spd_solve` solves them alone.
+#[inline(always)]
+pub fn spd_solve_lanes<T: Lane, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option<&SVector<T, N>>, rhs: &mut SVector<T, N>) -> T::SimdBool {
     let mut l = *mass;
     if let Some(d) = extra {
         for i in 0..N {
             l[(i, i)] += d[i];
         }
     }
+    let mut failed = T::zero().simd_ne(T::zero());
     for j in 0..N {
         // Column j from row j down: A_ij − Σ_{k<j} L_jk L_ik, the terms subtracted in order of k.
         for k in 0..j {
@@ -326,15 +401,18 @@ pub fn spd_solve<T: Real, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option
             }
         }
         let d = l[(j, j)];
-        if !(d > T::zero()) {
-            return Err(Error::NotPositiveDefinite { what: "mass matrix".into() });
+        // Not positive, or not a number.
+        failed = failed | !d.simd_gt(T::zero());
+        if failed.all() {
+            return failed;
         }
-        let root = d.sqrt();
+        let root = d.simd_sqrt();
         l[(j, j)] = root;
         for i in j + 1..N {
             l[(i, j)] /= root;
         }
     }
+    let original = *rhs;
     // L y = b, by columns.
     for i in 0..N {
         let coeff = rhs[i] / l[(i, i)];
@@ -348,14 +426,19 @@ pub fn spd_solve<T: Real, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option
         let dot = nalgebra_dot(|k| l[(i + 1 + k, i)] * rhs[i + 1 + k], N - 1 - i);
         rhs[i] = (rhs[i] - dot) / l[(i, i)];
     }
-    Ok(())
+    if failed.any() {
+        for i in 0..N {
+            rhs[i] = original[i].select(failed, rhs[i]);
+        }
+    }
+    failed
 }
 
 /// Σ_{k<len} p(k) summed in the order of nalgebra's `dot` on a dynamic-length view: eight
 /// accumulators over the first multiple of 8 entries (combined as (a0 + a4), (a1 + a5), …),
 /// then the rest one by one.
 #[inline(always)]
-fn nalgebra_dot<T: Real>(p: impl Fn(usize) -> T, len: usize) -> T {
+fn nalgebra_dot<T: Lane>(p: impl Fn(usize) -> T, len: usize) -> T {
     let mut res = T::zero();
     let mut acc = [T::zero(); 8];
     let mut i = 0;
@@ -377,7 +460,7 @@ fn nalgebra_dot<T: Real>(p: impl Fn(usize) -> T, len: usize) -> T {
 
 /// What [`semi_implicit`] produces besides the new state.
 #[derive(Debug, Clone, Copy)]
-pub struct StepOut<T: Real, const N: usize> {
+pub struct StepOut<T: Lane, const N: usize> {
     /// q_{k+1} (rad).
     pub q: SVector<T, N>,
     /// q̇_{k+1} (rad/s).
@@ -392,7 +475,7 @@ pub struct StepOut<T: Real, const N: usize> {
     pub mass: SMatrix<T, N, N>,
 }
 
-impl<T: Real, const N: usize> Default for StepOut<T, N> {
+impl<T: Lane, const N: usize> Default for StepOut<T, N> {
     fn default() -> Self {
         StepOut {
             q: SVector::zeros(),
@@ -408,6 +491,7 @@ impl<T: Real, const N: usize> Default for StepOut<T, N> {
 /// One semi-implicit step of docs/model.md §7 at h = model.dt, for any scalar:
 /// (M + h·diag(∂τ_f/∂q̇)) Δq̇ = h(u − n(q, q̇) − τ_f(q̇_k, K)); q̇_{k+1} = q̇_k + Δq̇;
 /// q_{k+1} = q_k + h q̇_{k+1}. `u` is the applied torque (clipped command plus disturbance).
+/// Errors: `NotPositiveDefinite` (the state is still updated, from the unsolved right-hand side).
 pub fn semi_implicit<T: Real, const N: usize>(
     model: &Model,
     ws: &mut Workspace<T>,
@@ -417,13 +501,52 @@ pub fn semi_implicit<T: Real, const N: usize>(
     kelvin: T,
     out: &mut StepOut<T, N>,
 ) -> Result<()> {
+    if semi_implicit_lanes(model, ws, q, qd, u, kelvin, out) {
+        return Err(Error::NotPositiveDefinite { what: "mass matrix".into() });
+    }
+    Ok(())
+}
+
+/// [`semi_implicit`] for a pack of lanes (one env each, all on `model`): returns the mask of the
+/// lanes whose matrix was not positive definite. Every lane equals [`semi_implicit`] on its own
+/// bit for bit (the lanes never mix).
+pub fn semi_implicit_lanes<T: Lane, const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    q: &SVector<T, N>,
+    qd: &SVector<T, N>,
+    u: &SVector<T, N>,
+    kelvin: T,
+    out: &mut StepOut<T, N>,
+) -> T::SimdBool {
+    semi_implicit_body::<T, N, false>(model, ws, q, qd, u, kelvin, out)
+}
+
+/// [`semi_implicit_lanes`] with the passes called (`FLAT = false`) or inlined into one body
+/// (`FLAT = true`: for a caller compiled with `#[target_feature]`, so that the whole step uses
+/// its registers). The same operations either way.
+#[inline(always)]
+pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    q: &SVector<T, N>,
+    qd: &SVector<T, N>,
+    u: &SVector<T, N>,
+    kelvin: T,
+    out: &mut StepOut<T, N>,
+) -> T::SimdBool {
     let h: T = c(model.dt);
     let no_friction = Effects { friction: false, ..model.effects };
     let zeros = SVector::<T, N>::zeros();
     // n(q, q̇): Coriolis, net weight, drag, added-mass velocity terms (friction apart).
     let pass = Pass { effects: no_friction, gravity: true, separate: false };
-    rnea_into(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
-    crba_into(model, ws, out.mass.as_mut_slice());
+    if FLAT {
+        rnea_body(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        crba_body(model, ws, out.mass.as_mut_slice());
+    } else {
+        rnea_into(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        crba_into(model, ws, out.mass.as_mut_slice());
+    }
     let mut slope = SVector::<T, N>::zeros();
     let mut rhs = SVector::<T, N>::zeros();
     for i in 0..N {
@@ -436,7 +559,7 @@ pub fn semi_implicit<T: Real, const N: usize>(
         slope[i] = h * s;
         rhs[i] = h * (u[i] - out.bias[i] - tf);
     }
-    let r = spd_solve(&out.mass, Some(&slope), &mut rhs);
+    let r = spd_solve_lanes(&out.mass, Some(&slope), &mut rhs);
     for i in 0..N {
         let dv = rhs[i];
         out.friction[i] += slope[i] / h * dv;

@@ -7,34 +7,62 @@
 //! the identity, so the generic code computes exactly the operations of a hand-written f64 one
 //! (bit for bit).
 
-use nalgebra::{Matrix3, Matrix6, RealField, Vector3};
+use nalgebra::{Matrix3, Matrix6, RealField, SimdBool, SimdRealField, Vector3};
 
 /// A real scalar the algorithms run on: `f64` or a dual number (`Copy` so that fixed-size
 /// nalgebra arrays of it are `Copy` too).
 pub trait Real: RealField + Copy {}
 impl<T: RealField + Copy> Real for T {}
 
-/// An f64 model constant as the scalar `T` (the identity for f64; zero derivative for duals).
+/// A scalar or a pack of lanes the kernel runs on (docs/model.md §7, packs of lanes): every [`Real`]
+/// (one lane, `bool` masks) and [`F64x4`] (four envs per instruction). Branches on values are
+/// lane-wise selects ([`pick`]); for one lane they stay branches, so the f64 code is unchanged.
+pub trait Lane: SimdRealField + Copy {}
+impl<T: SimdRealField + Copy> Lane for T {}
+
+/// Four f64 lanes, one env each (simba's `AutoSimd<[f64; 4]>`). Arithmetic is lane-wise IEEE
+/// (vectorised by the compiler); `sin`, `cos`, `tanh`, `powf` and `sqrt` call the f64 functions
+/// lane by lane, so every lane equals the f64 path bit for bit.
+pub type F64x4 = simba::simd::AutoF64x4;
+
+/// Lanes of a pack.
+pub const LANES: usize = 4;
+
+/// `if cond { a() } else { b() }` lane by lane: lazy (one branch evaluated) for one lane, both
+/// evaluated and blended for packs.
 #[inline(always)]
-pub fn c<T: Real>(x: f64) -> T {
+pub fn pick<T: Lane>(cond: T::SimdBool, a: impl FnOnce() -> T, b: impl FnOnce() -> T) -> T {
+    cond.if_else(a, b)
+}
+
+/// Lane `i` of `x` (x itself for one lane).
+#[inline(always)]
+pub fn lane<T: Lane>(x: T, i: usize) -> T::Element {
+    x.extract(i)
+}
+
+/// An f64 model constant as the scalar `T` (the identity for f64; zero derivative for duals;
+/// every lane for packs).
+#[inline(always)]
+pub fn c<T: Lane>(x: f64) -> T {
     nalgebra::convert(x)
 }
 
 /// A 3-vector of f64 constants as `T`.
 #[inline(always)]
-pub fn c3<T: Real>(v: &Vector3<f64>) -> Vector3<T> {
+pub fn c3<T: Lane>(v: &Vector3<f64>) -> Vector3<T> {
     v.map(c)
 }
 
 /// A 3×3 matrix of f64 constants as `T`.
 #[inline(always)]
-pub fn c33<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
+pub fn c33<T: Lane>(m: &Matrix3<f64>) -> Matrix3<T> {
     m.map(c)
 }
 
 /// A 6×6 matrix of f64 constants as `T`.
 #[inline(always)]
-pub fn c66<T: Real>(m: &Matrix6<f64>) -> Matrix6<T> {
+pub fn c66<T: Lane>(m: &Matrix6<f64>) -> Matrix6<T> {
     m.map(c)
 }
 

@@ -8,8 +8,12 @@
 use crate::disturbance::{Disturbance, DisturbanceState, TemperatureSchedule};
 use crate::dynamics::{rnea_pass, Breakdown, Data};
 use crate::error::{check_vec, Error, Result};
-use crate::kernel::{self, Pass, StepOut};
+use crate::kernel::{self, Pass, StepOut, Workspace};
 use crate::model::{Effects, Model};
+use crate::scalar::{F64x4, LANES};
+use simba::simd::AutoSimd;
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicU8, Ordering};
 use nalgebra::{DVector, SMatrix, SVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -164,6 +168,75 @@ impl Simulator {
     /// Errors: bad input; divergence (NaN, inf, |q̇| above a joint's velocity limit), after
     /// which the simulator refuses to step until reset.
     pub fn step(&mut self, tau: &[f64]) -> Result<&StepRecord> {
+        let kelvin = self.begin_step(tau)?;
+        match self.integrator {
+            Integrator::SemiImplicitEuler => self.semi_implicit(kelvin)?,
+            Integrator::Rk4 => self.rk4(kelvin)?,
+        }
+        self.end_step()?;
+        Ok(&self.last)
+    }
+
+    /// Step `sims` (at most [`LANES`] simulators) as the lanes of one pack when they share one
+    /// model and integrate semi-implicitly, else one by one: `results[k]` is what
+    /// `sims[k].step(taus[k])` returns, and every simulator ends bit for bit as that call
+    /// leaves it (docs/model.md §7, packs of lanes).
+    pub fn step_lanes(sims: &mut [&mut Simulator], taus: &[&[f64]], results: &mut [Result<()>]) {
+        let k = sims.len();
+        assert!(k <= LANES && taus.len() == k && results.len() == k, "step_lanes: at most {LANES} simulators, one torque and result each");
+        let mut it = sims.iter_mut().zip(taus);
+        let mut lanes: [Option<(&mut Simulator, &[f64])>; LANES] = std::array::from_fn(|_| it.next().map(|(s, t)| (&mut **s, *t)));
+        let mut res: [Result<()>; LANES] = std::array::from_fn(|_| Ok(()));
+        Simulator::step_pack(&mut lanes, &mut res);
+        for (r, x) in results.iter_mut().zip(res) {
+            *r = x;
+        }
+    }
+
+    /// [`Simulator::step_lanes`] on a pack whose empty lanes are `None` (their result is
+    /// `Ok(())` and nothing is computed for them); allocates nothing.
+    pub fn step_pack(lanes: &mut [Option<(&mut Simulator, &[f64])>; LANES], results: &mut [Result<()>; LANES]) {
+        let Some(first) = lanes.iter().position(|l| l.is_some()) else { return };
+        let model = lanes[first].as_ref().unwrap().0.model.clone();
+        let count = lanes.iter().filter(|l| l.is_some()).count();
+        let packable = count > 1
+            && pack_mode() != PackMode::Off
+            && lanes.iter().flatten().all(|(s, _)| Arc::ptr_eq(&s.model, &model) && s.integrator == Integrator::SemiImplicitEuler);
+        if !packable {
+            for (l, r) in lanes.iter_mut().zip(results.iter_mut()) {
+                if let Some((s, t)) = l {
+                    *r = s.step(t).map(|_| ());
+                }
+            }
+            return;
+        }
+        // Lanes whose input is refused take no further part (their result is the refusal).
+        let mut kelvin = [0.0; LANES];
+        let mut live = [false; LANES];
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if let Some((s, t)) = lane {
+                match s.begin_step(t) {
+                    Ok(k) => {
+                        kelvin[l] = k;
+                        live[l] = true;
+                        results[l] = Ok(());
+                    }
+                    Err(e) => results[l] = Err(e),
+                }
+            }
+        }
+        let Some(first) = live.iter().position(|&x| x) else { return };
+        let failed = crate::with_dof!(model.dof(), N => lanes_n::<N>(&model, lanes, &live, first, &kelvin));
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if let (true, Some((s, _))) = (live[l], lane) {
+                results[l] = if failed[l] { Err(Error::NotPositiveDefinite { what: "mass matrix".into() }) } else { s.end_step() };
+            }
+        }
+    }
+
+    /// The first half of [`Simulator::step`]: input checks, the temperature, the torque clipping
+    /// and the disturbance; returns the temperature of the step (°C).
+    fn begin_step(&mut self, tau: &[f64]) -> Result<f64> {
         let n = self.model.dof();
         check_vec("tau", tau, n)?;
         if self.state.diverged {
@@ -185,11 +258,15 @@ impl Simulator {
         }
         // Disturbance d_k, docs/model.md §8.
         self.state.disturbance_state.sample(&self.disturbance, t, h, &mut self.state.rng, &mut self.last.disturbance);
-        match self.integrator {
-            Integrator::SemiImplicitEuler => self.semi_implicit(kelvin)?,
-            Integrator::Rk4 => self.rk4(kelvin)?,
-        }
-        self.state.time = t + h;
+        Ok(kelvin)
+    }
+
+    /// The second half of [`Simulator::step`], after the integration: time, temperature,
+    /// divergence detection and the joint-limit flag.
+    fn end_step(&mut self) -> Result<()> {
+        let n = self.model.dof();
+        let h = self.model.dt;
+        self.state.time += h;
         self.state.steps += 1;
         self.state.temperature = self.temperature.at(self.state.time);
         // Divergence detection: never propagate NaN silently.
@@ -211,7 +288,7 @@ impl Simulator {
             let [lo, hi] = model.joints[i].position_limits;
             self.state.q[i] < lo || self.state.q[i] > hi
         });
-        Ok(&self.last)
+        Ok(())
     }
 
     fn semi_implicit(&mut self, kelvin: f64) -> Result<()> {
@@ -285,4 +362,147 @@ impl Simulator {
         self.data.breakdown.friction.copy_from_slice(&self.last.friction);
         &self.data.breakdown
     }
+}
+
+thread_local! {
+    /// The pack workspace of this thread, for [`Simulator::step_lanes`] (allocated on first use
+    /// and again only when the dof changes).
+    static LANE_WS: RefCell<Option<Workspace<F64x4>>> = const { RefCell::new(None) };
+}
+
+/// The semi-implicit step of the live lanes as one pack (the dead lanes compute a copy of lane
+/// `first`, and nothing of theirs is written); returns the lanes whose matrix was not positive
+/// definite. Writes what [`Simulator::semi_implicit_n`] writes, lane by lane.
+fn lanes_n<const N: usize>(
+    model: &Model,
+    lanes: &mut [Option<(&mut Simulator, &[f64])>; LANES],
+    live: &[bool; LANES],
+    first: usize,
+    kelvin: &[f64; LANES],
+) -> [bool; LANES] {
+    let src: [usize; LANES] = std::array::from_fn(|l| if live[l] { l } else { first });
+    let sims: [&Simulator; LANES] = src.map(|l| &*lanes[l].as_ref().unwrap().0);
+    let mut q = SVector::<F64x4, N>::zeros();
+    let mut qd = SVector::<F64x4, N>::zeros();
+    let mut u = SVector::<F64x4, N>::zeros();
+    for (l, s) in sims.iter().enumerate() {
+        for i in 0..N {
+            q[i].0[l] = s.state.q[i];
+            qd[i].0[l] = s.state.qd[i];
+            u[i].0[l] = s.last.tau_applied[i] + s.last.disturbance[i];
+        }
+    }
+    let k = AutoSimd(src.map(|l| kelvin[l]));
+    // SAFETY: every field of StepOut is f64 lanes, for which all-zero bits are 0.0.
+    let mut out: StepOut<F64x4, N> = unsafe { std::mem::MaybeUninit::zeroed().assume_init() };
+    let failed = LANE_WS.with_borrow_mut(|ws| {
+        if ws.as_ref().is_none_or(|w| w.rotation.len() != N) {
+            *ws = Some(Workspace::new(model));
+        }
+        semi_implicit_pack::<N>(model, ws.as_mut().unwrap(), &q, &qd, &u, k, &mut out)
+    });
+    let mut bad = [false; LANES];
+    for (l, lane) in lanes.iter_mut().enumerate() {
+        let (true, Some((sim, _))) = (live[l], lane) else { continue };
+        bad[l] = failed.0[l];
+        for i in 0..N {
+            sim.state.q[i] = out.q[i].0[l];
+            sim.state.qd[i] = out.qd[i].0[l];
+            sim.last.friction[i] = out.friction[i].0[l];
+            sim.last.qdd[i] = out.qdd[i].0[l];
+            sim.data.tau[i] = out.bias[i].0[l];
+        }
+        for (m, o) in sim.data.mass_matrix.iter_mut().zip(out.mass.iter()) {
+            *m = o.0[l];
+        }
+    }
+    bad
+}
+
+/// How [`Simulator::step_pack`] steps (docs/performance.md): the results are the same bits in
+/// every mode, only the speed differs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PackMode {
+    /// One simulator at a time (no lanes).
+    Off = 0,
+    /// Packs of [`LANES`] lanes, built for the baseline target (SSE2 on x86_64).
+    Lanes = 1,
+    /// Packs of lanes in the AVX2 build (x86_64 CPUs with AVX2 only).
+    Avx2 = 2,
+}
+
+static PACK_MODE: AtomicU8 = AtomicU8::new(u8::MAX);
+
+/// The mode in force: set by [`set_pack_mode`], else from the environment variable
+/// `UWARM_SIMD` (`off`, `lanes` or `avx2`), else AVX2 where the CPU has it, else lanes.
+pub fn pack_mode() -> PackMode {
+    match PACK_MODE.load(Ordering::Relaxed) {
+        0 => PackMode::Off,
+        1 => PackMode::Lanes,
+        2 => PackMode::Avx2,
+        _ => {
+            let m = match std::env::var("UWARM_SIMD").as_deref() {
+                Ok("off") => PackMode::Off,
+                Ok("lanes") => PackMode::Lanes,
+                _ if avx2_available() => PackMode::Avx2,
+                _ => PackMode::Lanes,
+            };
+            PACK_MODE.store(m as u8, Ordering::Relaxed);
+            m
+        }
+    }
+}
+
+/// Set the pack mode for the process (`Avx2` falls back to `Lanes` without AVX2); returns the
+/// mode now in force.
+pub fn set_pack_mode(mode: PackMode) -> PackMode {
+    let m = if mode == PackMode::Avx2 && !avx2_available() { PackMode::Lanes } else { mode };
+    PACK_MODE.store(m as u8, Ordering::Relaxed);
+    m
+}
+
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The pack step ([`kernel::semi_implicit_lanes`]), in the AVX2 build in [`PackMode::Avx2`].
+#[inline]
+fn semi_implicit_pack<const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<F64x4>,
+    q: &SVector<F64x4, N>,
+    qd: &SVector<F64x4, N>,
+    u: &SVector<F64x4, N>,
+    k: F64x4,
+    out: &mut StepOut<F64x4, N>,
+) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
+    #[cfg(target_arch = "x86_64")]
+    if pack_mode() == PackMode::Avx2 {
+        // SAFETY: AVX2 is present (checked at run time).
+        return unsafe { semi_implicit_avx2::<N>(model, ws, q, qd, u, k, out) };
+    }
+    kernel::semi_implicit_lanes(model, ws, q, qd, u, k, out)
+}
+
+/// The pack step compiled for AVX2 (four f64 lanes per register): the whole step inlined into
+/// this function, so that it all takes the target feature.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn semi_implicit_avx2<const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<F64x4>,
+    q: &SVector<F64x4, N>,
+    qd: &SVector<F64x4, N>,
+    u: &SVector<F64x4, N>,
+    k: F64x4,
+    out: &mut StepOut<F64x4, N>,
+) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
+    kernel::semi_implicit_body::<F64x4, N, true>(model, ws, q, qd, u, k, out)
 }

@@ -963,6 +963,30 @@ impl Simulator {
     }
 }
 
+/// How batches step their environments (docs/model.md §7, packs of lanes): "avx2" (packs of
+/// four lanes in the AVX2 build; the default where the CPU has AVX2), "lanes" (packs in the
+/// baseline build) or "off" (one environment at a time). Results are the same bits in every
+/// mode; only the speed differs. Without `mode`, returns the mode in force; with it, sets it
+/// for the process ("avx2" falls back to "lanes" without AVX2) and returns the mode now in force.
+/// The environment variable `UWARM_SIMD` sets the starting mode.
+#[pyfunction]
+#[pyo3(signature = (mode=None))]
+fn simd_mode(mode: Option<&str>) -> PyResult<&'static str> {
+    use core::sim::{pack_mode, set_pack_mode, PackMode};
+    let m = match mode {
+        None => pack_mode(),
+        Some("off") => set_pack_mode(PackMode::Off),
+        Some("lanes") => set_pack_mode(PackMode::Lanes),
+        Some("avx2") => set_pack_mode(PackMode::Avx2),
+        Some(other) => return Err(invalid("mode", format!("{other:?}"), "\"avx2\", \"lanes\" or \"off\"")),
+    };
+    Ok(match m {
+        PackMode::Off => "off",
+        PackMode::Lanes => "lanes",
+        PackMode::Avx2 => "avx2",
+    })
+}
+
 /// The compiled core of `underwater_arm`.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -971,6 +995,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Disturbance>()?;
     m.add_class::<TemperatureSchedule>()?;
     m.add_class::<FourierTrajectory>()?;
+    m.add_function(wrap_pyfunction!(simd_mode, m)?)?;
     control::register(m)?;
     model_based::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
