@@ -63,12 +63,27 @@ def _singles_next_step(num_envs: int, seed: int, actions: np.ndarray, **kw):
     return np.array(first), steps
 
 
+# One model for every env (no domain randomisation): the batch steps them as packs of SIMD lanes
+# (docs/model.md §7); frame skip 2 and the hydrodynamic info, so that every part of a pack step
+# is compared; torques large enough to saturate.
+SHARED = dict(episode_duration=0.06, observation_noise=1e-4, frame_skip=2, hydrodynamic_info=True)
+
+
+@pytest.fixture(params=["off", "lanes", "avx2"])
+def simd(request):
+    """Each pack mode of the batch in turn (the same bits in all three)."""
+    before = underwater_arm.simd_mode()
+    yield underwater_arm.simd_mode(request.param)
+    underwater_arm.simd_mode(before)
+
+
 @pytest.mark.parametrize("threads", [1, 2])
-def test_batched_equals_single_envs_bit_for_bit(threads):
-    n, steps = 5, 80
+@pytest.mark.parametrize("scenario", [SCENARIO, SHARED], ids=["randomized", "shared-model"])
+def test_batched_equals_single_envs_bit_for_bit(threads, scenario, simd):
+    n, steps = 7, 80
     actions = np.random.default_rng(0).uniform(-1, 1, (steps, n, 6))
-    first, expected = _singles_next_step(n, 10, actions, **SCENARIO)
-    venv = make_vec(n, num_threads=threads, **SCENARIO)
+    first, expected = _singles_next_step(n, 10, actions, **scenario)
+    venv = make_vec(n, num_threads=threads, **scenario)
     assert venv.num_threads == threads
     obs, _ = venv.reset(seed=10)
     np.testing.assert_array_equal(obs, first)
@@ -87,6 +102,17 @@ def test_batched_equals_single_envs_bit_for_bit(threads):
                 for key, v in e_info.items():
                     assert np.array_equal(info[key][i], v), key
     assert resets >= 2 * n, "the episodes of 30 steps autoreset at least twice"
+
+
+def test_simd_mode_is_checked_and_reported():
+    before = underwater_arm.simd_mode()
+    assert before in ("off", "lanes", "avx2")
+    with pytest.raises(errors.InvalidParameterError, match="mode"):
+        underwater_arm.simd_mode("fast")
+    assert underwater_arm.simd_mode() == before
+    assert underwater_arm.simd_mode("off") == "off"
+    assert underwater_arm.simd_mode("lanes") == "lanes"
+    underwater_arm.simd_mode(before)
 
 
 def test_thread_count_does_not_change_results():
