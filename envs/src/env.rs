@@ -611,9 +611,12 @@ impl Env {
                 *o += s * z;
             }
         }
-        for (k, o) in obs.iter_mut().enumerate() {
-            let b = obs_bound(k, n);
-            *o = o.clamp(-b, b);
+        // Each block of n entries has its bound (obs_bound), the preview the position bound.
+        for (k, block) in obs.chunks_mut(n).enumerate() {
+            let b = obs_bound(k * n, n);
+            for o in block {
+                *o = o.clamp(-b, b);
+            }
         }
     }
 }

@@ -412,7 +412,7 @@ fn lanes_n<const N: usize>(
             sim.last.qdd[i] = out.qdd[i].0[l];
             sim.data.tau[i] = out.bias[i].0[l];
         }
-        for (m, o) in sim.data.mass_matrix.iter_mut().zip(out.mass.iter()) {
+        for (m, o) in sim.data.mass_matrix.as_mut_slice().iter_mut().zip(out.mass.as_slice()) {
             *m = o.0[l];
         }
     }
