@@ -14,6 +14,15 @@ def paper():
     return ua.ArmModel.paper()
 
 
+@pytest.fixture(params=["off", "lanes", "avx2"])
+def simd(request):
+    """Each SIMD mode of the batched paths in turn (docs/model.md §7, packs of lanes): the
+    results must be the same bits in all three ("avx2" falls back to "lanes" without AVX2)."""
+    before = ua.simd_mode()
+    yield ua.simd_mode(request.param)
+    ua.simd_mode(before)
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

@@ -124,7 +124,7 @@ def test_simulator_step(taus, seed):
 
 
 @pytest.mark.parametrize("f", ["inverse_dynamics", "forward_dynamics"])
-def test_batch_equals_the_per_row_loop_bit_for_bit(f):
+def test_batch_equals_the_per_row_loop_bit_for_bit(f, simd):
     rng = np.random.default_rng(7)
     q, v, a = (rng.uniform(-1.5, 1.5, (257, N)) for _ in range(3))
     batch = getattr(ARM, f)(q, v, a, temperature=31.0)
@@ -134,14 +134,14 @@ def test_batch_equals_the_per_row_loop_bit_for_bit(f):
     np.testing.assert_array_equal(getattr(ARM, f)(q, v, a[0]), np.array([getattr(ARM, f)(q[i], v[i], a[0]) for i in range(len(q))]))
 
 
-def test_batched_mass_matrix_and_breakdown_equal_the_loop():
+def test_batched_mass_matrix_and_breakdown_equal_the_loop(simd):
     rng = np.random.default_rng(8)
     q, v, a = (rng.uniform(-1.5, 1.5, (130, N)) for _ in range(3))
     mm = ARM.mass_matrix(q)
     assert mm.shape == (130, N, N)
     assert np.array_equal(mm, np.array([ARM.mass_matrix(x) for x in q]))
     b = ARM.torque_breakdown(q, v, a)
-    for i in (0, 64, 129):
+    for i in range(130):
         one = ARM.torque_breakdown(q[i], v[i], a[i])
         for k in one:
             assert np.array_equal(b[k][i], one[k])

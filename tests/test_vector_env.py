@@ -69,14 +69,6 @@ def _singles_next_step(num_envs: int, seed: int, actions: np.ndarray, **kw):
 SHARED = dict(episode_duration=0.06, observation_noise=1e-4, frame_skip=2, hydrodynamic_info=True)
 
 
-@pytest.fixture(params=["off", "lanes", "avx2"])
-def simd(request):
-    """Each pack mode of the batch in turn (the same bits in all three)."""
-    before = underwater_arm.simd_mode()
-    yield underwater_arm.simd_mode(request.param)
-    underwater_arm.simd_mode(before)
-
-
 @pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("scenario", [SCENARIO, SHARED], ids=["randomized", "shared-model"])
 def test_batched_equals_single_envs_bit_for_bit(threads, scenario, simd):

@@ -161,7 +161,7 @@ pub fn rnea_into<T: Lane>(
 /// [`rnea_into`], always inlined (into the step of a pack compiled for wider registers).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rnea_body<T: Lane>(
+pub(crate) fn rnea_body<T: Lane>(
     model: &Model,
     ws: &mut Workspace<T>,
     q: &[T],
@@ -329,7 +329,7 @@ pub fn crba_into<T: Lane>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) 
 
 /// [`crba_into`], always inlined (into the step of a pack compiled for wider registers).
 #[inline(always)]
-fn crba_body<T: Lane>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
+pub(crate) fn crba_body<T: Lane>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
     let n = model.dof();
     for i in 0..n {
         let mut ci = Composite::of(&model.rigid_inertia[i]);

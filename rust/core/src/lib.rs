@@ -33,6 +33,7 @@ pub mod kernel;
 pub mod control;
 pub mod model;
 pub mod observation;
+pub mod pack;
 pub(crate) mod rnea_derivatives;
 pub mod scalar;
 pub mod sim;

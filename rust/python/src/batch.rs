@@ -1,14 +1,20 @@
 //! Batched analysis: `ArmModel.inverse_dynamics`, `mass_matrix`, `forward_dynamics` and
 //! `torque_breakdown` on (N, dof) arrays, computed in Rust with the GIL released.
 //!
-//! Rows are independent, each computed by the same scalar code as a single call, in its own
-//! workspace, so the result is bit-identical to a per-row loop whatever the thread count. Rows
-//! are split over rayon's pool in chunks; the error reported is the first failing row's.
+//! Rows are independent, each computed by the same code as a single call (four rows at a time as
+//! the lanes of one pack, docs/model.md §7), in its own workspace, so the result is
+//! bit-identical to a per-row loop whatever the thread count and SIMD mode. Rows are split over
+//! rayon's pool in chunks; the error reported is the first failing row's.
 
 use crate::convert::Rows;
 use crate::errors::to_py;
 use pyo3::prelude::*;
 use rayon::prelude::*;
+use uwarm_core::error::check_vec;
+use uwarm_core::kernel::Workspace;
+use uwarm_core::pack::{self, Query, RowIn};
+use uwarm_core::scalar::{F64x4, LANES};
+use uwarm_core::sim::{pack_mode, PackMode};
 use uwarm_core::{Data, Error, Model};
 
 /// Rows per rayon task: big enough that scheduling is negligible next to the dynamics.
@@ -37,6 +43,85 @@ where
                         f(model, data, r, o).map_err(|e| at_row(e, what, r))?;
                         if o.iter().any(|v| !v.is_finite()) {
                             uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+                        }
+                    }
+                    Ok(())
+                },
+            )
+            .collect()
+    });
+    for r in res {
+        r.map_err(to_py)?;
+    }
+    Ok(out)
+}
+
+/// [`run`] with rows taken [`LANES`] at a time as one pack of SIMD lanes
+/// ([`uwarm_core::pack::eval`], docs/model.md §7): the same results bit for bit, and the same
+/// errors (a pack with a refused row is computed row by row by `f`, as [`run`] does). `input(r)`
+/// gives row r's (q, q̇, q̈ or τ); `names` are their names for the row checks (`nargs` of them
+/// are checked). In SIMD mode "off", exactly [`run`].
+#[allow(clippy::too_many_arguments)]
+pub fn run_packed<'a, F, I>(
+    py: Python<'_>,
+    model: &Model,
+    what: &str,
+    rows: usize,
+    query: Query,
+    temperature: f64,
+    input: I,
+    names: [&str; 3],
+    nargs: usize,
+    f: F,
+) -> PyResult<Vec<f64>>
+where
+    F: Fn(&Model, &mut Data, usize, &mut [f64]) -> uwarm_core::Result<()> + Sync,
+    I: Fn(usize) -> RowIn<'a> + Sync,
+{
+    if pack_mode() == PackMode::Off {
+        return run(py, model, what, rows, query.width(model.dof()), f);
+    }
+    let n = model.dof();
+    let width = query.width(n);
+    let bytes = rows as f64 * width as f64 * 8.0;
+    uwarm_core::error::check_allocation("number of rows", rows as f64, bytes).map_err(to_py)?;
+    let mut out = vec![0.0; rows * width];
+    if rows == 0 || width == 0 {
+        return Ok(out);
+    }
+    let valid = |r: usize| -> bool {
+        let (q, v, a) = input(r);
+        [q, v, a].iter().zip(names).take(nargs).all(|(x, name)| check_vec(name, x, n).is_ok())
+    };
+    let res: Vec<uwarm_core::Result<()>> = py.detach(|| {
+        out.par_chunks_mut(CHUNK * width)
+            .enumerate()
+            .map_init(
+                || (Data::new(model), Workspace::<F64x4>::new(model)),
+                |(data, ws), (c, chunk)| {
+                    for (g, group) in chunk.chunks_mut(LANES * width).enumerate() {
+                        let r0 = c * CHUNK + g * LANES;
+                        let k = group.len() / width;
+                        if k > 1 && (r0..r0 + k).all(valid) {
+                            let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
+                            let failed = pack::eval(model, ws, query, &ins[..k], temperature, group);
+                            for (l, o) in group.chunks(width).enumerate() {
+                                let r = r0 + l;
+                                if failed[l] {
+                                    return Err(at_row(Error::NotPositiveDefinite { what: "mass matrix".into() }, what, r));
+                                }
+                                if o.iter().any(|v| !v.is_finite()) {
+                                    uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+                                }
+                            }
+                        } else {
+                            for (l, o) in group.chunks_mut(width).enumerate() {
+                                let r = r0 + l;
+                                f(model, data, r, o).map_err(|e| at_row(e, what, r))?;
+                                if o.iter().any(|v| !v.is_finite()) {
+                                    uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+                                }
+                            }
                         }
                     }
                     Ok(())

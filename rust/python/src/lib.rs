@@ -15,6 +15,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Arc, Mutex};
+use uwarm_core::pack::Query;
 use uwarm_core::{self as core, Data, Effects, Model};
 
 /// (q_d, q̇_d, q̈_d) as numpy arrays.
@@ -297,7 +298,8 @@ impl ArmModel {
         if is_batch(&[q, qd, qdd]) {
             let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
-            let out = batch::run(py, &self.model, "inverse_dynamics", rows, n, |m, d, r, o| {
+            let input = |r: usize| (q.row(r, n), v.row(r, n), a.row(r, n));
+            let out = batch::run_packed(py, &self.model, "inverse_dynamics", rows, Query::InverseDynamics, t, input, ["q", "qd", "qdd"], 3, |m, d, r, o| {
                 o.copy_from_slice(core::rnea(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?.as_slice());
                 Ok(())
             })?;
@@ -330,7 +332,8 @@ impl ArmModel {
         if is_batch(&[q, qd, qdd]) {
             let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
-            let out = batch::run(py, &self.model, "torque_breakdown", rows, 6 * n, |m, d, r, o| {
+            let input = |r: usize| (q.row(r, n), v.row(r, n), a.row(r, n));
+            let out = batch::run_packed(py, &self.model, "torque_breakdown", rows, Query::Breakdown, t, input, ["q", "qd", "qdd"], 3, |m, d, r, o| {
                 let b = core::rnea_breakdown(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?;
                 for (k, part) in breakdown_parts(b).iter().enumerate() {
                     o[k * n..(k + 1) * n].copy_from_slice(part);
@@ -366,7 +369,8 @@ impl ArmModel {
         if is_batch(&[q]) {
             let q = convert::rows(q, "q", n)?;
             let rows = q.rows.unwrap_or(1);
-            let out = batch::run(py, &self.model, "mass_matrix", rows, n * n, |m, d, r, o| {
+            let input = |r: usize| (q.row(r, n), q.row(r, n), q.row(r, n));
+            let out = batch::run_packed(py, &self.model, "mass_matrix", rows, Query::MassMatrix, 25.0, input, ["q", "q", "q"], 1, |m, d, r, o| {
                 let mm = core::crba(m, d, q.row(r, n))?;
                 for i in 0..n {
                     for j in 0..n {
@@ -435,7 +439,8 @@ impl ArmModel {
         if is_batch(&[q, qd, tau]) {
             let (q, v, u) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(tau, "tau", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("tau", &u)])?.unwrap_or(1);
-            let out = batch::run(py, &self.model, "forward_dynamics", rows, n, |m, d, r, o| {
+            let input = |r: usize| (q.row(r, n), v.row(r, n), u.row(r, n));
+            let out = batch::run_packed(py, &self.model, "forward_dynamics", rows, Query::ForwardDynamics, t, input, ["q", "qd", "tau"], 3, |m, d, r, o| {
                 o.copy_from_slice(core::forward_dynamics(m, d, q.row(r, n), v.row(r, n), u.row(r, n), t)?.as_slice());
                 Ok(())
             })?;

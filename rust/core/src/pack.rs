@@ -1,0 +1,196 @@
+//! The analysis functions of [`crate::dynamics`] on packs of [`LANES`] rows (docs/model.md §7,
+//! packs of lanes): inverse dynamics (whole or split by effect), the mass matrix and forward
+//! dynamics of up to four states at once, each row equal bit for bit to the f64 function on
+//! that row (the same generic kernel, lane by lane). In [`PackMode::Avx2`] they run in the AVX2
+//! build. Rows are validated by the caller (finite, length dof; the temperature finite).
+
+use crate::kernel::{self, Pass, Workspace};
+use crate::model::Model;
+use crate::scalar::{F64x4, LANES};
+use crate::sim::{pack_mode, PackMode};
+use nalgebra::{SMatrix, SVector};
+use simba::simd::AutoSimd;
+
+/// What to compute for a pack of rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Query {
+    /// τ = M q̈ + n + τ_f ([`crate::rnea`]): dof values per row.
+    InverseDynamics,
+    /// τ split by effect ([`crate::rnea_breakdown`]): 6 × dof values per row, in the order
+    /// rigid body, rotor, friction, drag, added mass, buoyancy.
+    Breakdown,
+    /// M(q) ([`crate::crba`]): dof × dof values per row, row-major.
+    MassMatrix,
+    /// q̈ = M⁻¹(τ − n − τ_f) ([`crate::forward_dynamics`]): dof values per row.
+    ForwardDynamics,
+}
+
+impl Query {
+    /// Output values per row for `dof` joints.
+    pub fn width(self, dof: usize) -> usize {
+        match self {
+            Query::InverseDynamics | Query::ForwardDynamics => dof,
+            Query::Breakdown => 6 * dof,
+            Query::MassMatrix => dof * dof,
+        }
+    }
+}
+
+/// One row's inputs: (q, q̇, q̈ or τ); the mass matrix reads q only.
+pub type RowIn<'a> = (&'a [f64], &'a [f64], &'a [f64]);
+
+/// Evaluate `query` for `rows.len()` (1 to [`LANES`]) rows as one pack at `temperature` (°C),
+/// writing `query.width(dof)` values per row into `out` (rows one after another). Returns, per
+/// row, whether its mass matrix was not positive definite (forward dynamics only; that row's
+/// output is then not meaningful). `ws` is the caller's pack workspace for `model`.
+pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
+    assert!(!rows.is_empty() && rows.len() <= LANES, "pack::eval: 1 to {LANES} rows");
+    crate::with_dof!(model.dof(), N => eval_n::<N>(model, ws, query, rows, temperature, out))
+}
+
+fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
+    // Missing lanes copy row 0 (computed, never written).
+    let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
+    let gather = |pick: fn(RowIn<'_>) -> &[f64]| -> [F64x4; N] { std::array::from_fn(|i| AutoSimd(std::array::from_fn(|l| pick(row(l))[i]))) };
+    let q = gather(|r| r.0);
+    let v = if query == Query::MassMatrix { [AutoSimd([0.0; LANES]); N] } else { gather(|r| r.1) };
+    let a = if query == Query::MassMatrix { [AutoSimd([0.0; LANES]); N] } else { gather(|r| r.2) };
+    let t = AutoSimd([temperature; LANES]);
+    let width = query.width(N);
+    let mut failed = [false; LANES];
+    let avx2 = pack_mode() == PackMode::Avx2;
+    match query {
+        Query::InverseDynamics | Query::Breakdown => {
+            let separate = query == Query::Breakdown;
+            let mut tau = [AutoSimd([0.0; LANES]); N];
+            let mut parts = [[AutoSimd([0.0; LANES]); 6]; N];
+            let pass = Pass { effects: model.effects, gravity: true, separate };
+            rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, if separate { Some(&mut parts[..]) } else { None });
+            for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
+                if separate {
+                    // [rigid body, buoyancy, drag, added mass, rotor, friction] per joint, reordered
+                    // as the breakdown's rigid body, rotor, friction, drag, added mass, buoyancy.
+                    for (k, slot) in [0usize, 4, 5, 2, 3, 1].iter().enumerate() {
+                        for i in 0..N {
+                            o[k * N + i] = parts[i][*slot].0[l];
+                        }
+                    }
+                } else {
+                    for i in 0..N {
+                        o[i] = tau[i].0[l];
+                    }
+                }
+            }
+        }
+        Query::MassMatrix => {
+            let mut m = SMatrix::<F64x4, N, N>::zeros();
+            crba(avx2, model, ws, &q, m.as_mut_slice());
+            for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
+                for i in 0..N {
+                    for j in 0..N {
+                        o[i * N + j] = m[(i, j)].0[l];
+                    }
+                }
+            }
+        }
+        Query::ForwardDynamics => {
+            // As crate::forward_dynamics: nle = rnea(q, q̇, 0) with every effect, M after its
+            // rotations, then (M) q̈ = τ − nle by the same Cholesky.
+            let zeros = [AutoSimd([0.0; LANES]); N];
+            let mut nle = [AutoSimd([0.0; LANES]); N];
+            let pass = Pass { effects: model.effects, gravity: true, separate: false };
+            rnea(avx2, model, ws, &q, &v, &zeros, t, pass, &mut nle, None);
+            let mut m = SMatrix::<F64x4, N, N>::zeros();
+            crba_after(avx2, model, ws, m.as_mut_slice());
+            let mut rhs = SVector::<F64x4, N>::from_fn(|i, _| a[i] - nle[i]);
+            let bad = solve(avx2, &m, &mut rhs);
+            for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
+                failed[l] = bad.0[l];
+                for i in 0..N {
+                    o[i] = rhs[i].0[l];
+                }
+            }
+        }
+    }
+    failed
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn rnea<const N: usize>(
+    avx2: bool,
+    model: &Model,
+    ws: &mut Workspace<F64x4>,
+    q: &[F64x4; N],
+    v: &[F64x4; N],
+    a: &[F64x4; N],
+    t: F64x4,
+    pass: Pass,
+    tau: &mut [F64x4; N],
+    parts: Option<&mut [[F64x4; 6]]>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: PackMode::Avx2 is only in force on CPUs with AVX2.
+        return unsafe { rnea_avx2(model, ws, q, v, a, t, pass, tau, parts) };
+    }
+    let _ = avx2;
+    kernel::rnea_into(model, ws, q, v, a, t, pass, tau, parts)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn rnea_avx2<const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<F64x4>,
+    q: &[F64x4; N],
+    v: &[F64x4; N],
+    a: &[F64x4; N],
+    t: F64x4,
+    pass: Pass,
+    tau: &mut [F64x4; N],
+    parts: Option<&mut [[F64x4; 6]]>,
+) {
+    kernel::rnea_body(model, ws, q, v, a, t, pass, tau, parts)
+}
+
+#[inline]
+fn crba<const N: usize>(avx2: bool, model: &Model, ws: &mut Workspace<F64x4>, q: &[F64x4; N], mass: &mut [F64x4]) {
+    kernel::joint_rotations(model, ws, q);
+    crba_after(avx2, model, ws, mass)
+}
+
+#[inline]
+fn crba_after(avx2: bool, model: &Model, ws: &mut Workspace<F64x4>, mass: &mut [F64x4]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: as above.
+        return unsafe { crba_avx2(model, ws, mass) };
+    }
+    let _ = avx2;
+    kernel::crba_into(model, ws, mass)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn crba_avx2(model: &Model, ws: &mut Workspace<F64x4>, mass: &mut [F64x4]) {
+    kernel::crba_body(model, ws, mass)
+}
+
+#[inline]
+fn solve<const N: usize>(avx2: bool, m: &SMatrix<F64x4, N, N>, rhs: &mut SVector<F64x4, N>) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: as above.
+        return unsafe { solve_avx2(m, rhs) };
+    }
+    let _ = avx2;
+    kernel::spd_solve_lanes(m, None, rhs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn solve_avx2<const N: usize>(m: &SMatrix<F64x4, N, N>, rhs: &mut SVector<F64x4, N>) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
+    kernel::spd_solve_lanes(m, None, rhs)
+}
