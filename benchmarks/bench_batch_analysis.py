@@ -17,7 +17,9 @@ import argparse
 import json
 import os
 import platform
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -54,7 +56,9 @@ def main() -> None:
     }
     results = {}
     print(f"rows = {rows}, load average before = {load:.2f}, cpus = {os.cpu_count()}")
-    print(f"{'function':<18} {'loop (µs/row)':>14} {'batch (µs/row)':>15} {'speed-up':>9}")
+    mode = ua.simd_mode()
+    print(f"SIMD mode {mode} (the 'no lanes' column: the same batch with simd_mode('off'))")
+    print(f"{'function':<18} {'loop (µs/row)':>14} {'batch (µs/row)':>15} {'no lanes':>9} {'speed-up':>9}")
     for name, (xs, f) in cases.items():
         batch_out = f(*xs)
         loop_out = [f(*(x[i] for x in xs)) for i in range(rows)]
@@ -64,13 +68,21 @@ def main() -> None:
             same = np.array_equal(batch_out, np.array(loop_out))
         assert same, f"{name}: batch differs from the loop"
         t_batch = best(lambda: f(*xs), args.repeat)
+        ua.simd_mode("off")
+        t_off = best(lambda: f(*xs), args.repeat)
+        ua.simd_mode(mode)
         t_loop = best(lambda: [f(*(x[i] for x in xs)) for i in range(rows)], max(1, args.repeat // 2))
-        results[name] = {"loop_s": t_loop, "batch_s": t_batch, "speedup": t_loop / t_batch}
-        print(f"{name:<18} {t_loop / rows * 1e6:>14.3f} {t_batch / rows * 1e6:>15.3f} {t_loop / t_batch:>8.1f}×")
-    meta = {"rows": rows, "load_average_before": load, "cpus": os.cpu_count(), "python": platform.python_version(), "machine": platform.machine()}
+        results[name] = {"loop_s": t_loop, "batch_s": t_batch, "batch_no_lanes_s": t_off, "speedup": t_loop / t_batch}
+        print(f"{name:<18} {t_loop / rows * 1e6:>14.3f} {t_batch / rows * 1e6:>15.3f} {t_off / rows * 1e6:>9.3f} {t_loop / t_batch:>8.1f}×")
+    meta = {"rows": rows, "load_average_before": load, "load_average_after": os.getloadavg()[0], "cpus": os.cpu_count(),
+            "python": platform.python_version(), "machine": platform.machine(), "simd_mode": mode}
     if args.json:
-        with open(args.json, "w") as fh:
+        # Atomic: a reader never sees a half-written file.
+        out = Path(args.json)
+        fd, tmp = tempfile.mkstemp(dir=out.parent if str(out.parent) else ".", prefix=out.name, suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
             json.dump({"meta": meta, "results": results}, fh, indent=2)
+        os.replace(tmp, out)
 
 
 if __name__ == "__main__":

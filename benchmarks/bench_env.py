@@ -79,7 +79,11 @@ def vector_steps_per_s(venv, steps: int, repeats: int, cpu: list | None = None) 
 def cpu_split(num_envs: int, steps: int, repeats: int = 3) -> dict[str, float]:
     """CPU time per env-step (µs) of the batch on one thread, split by differences:
 
-    - physics: ``Simulator.rollout`` of the paper scenario (the simulator step alone);
+    - physics_one_env_at_a_time: ``Simulator.rollout`` of the paper scenario (the simulator step
+      alone, scalar);
+    - physics: the same step as the batch takes it, in packs of SIMD lanes (docs/model.md §7):
+      the scalar figure minus what the lanes save in the Rust batch step (``bench_steps`` with
+      ``simd_mode("off")`` minus with the default mode);
     - observation/reward: the batch stepped in Rust (``bench_steps``, no Python) minus physics;
     - info: the same with ``hydrodynamic_info=True`` minus without (the default info is copied
       inside the Rust step and counted above);
@@ -115,8 +119,13 @@ def cpu_split(num_envs: int, steps: int, repeats: int = 3) -> dict[str, float]:
 
         return _best(once, repeats)
 
+    mode = ua.simd_mode()
+    ua.simd_mode("off")
+    rust_off = rust_only()
+    ua.simd_mode(mode)
     rust = rust_only()
     rust_hydro = rust_only(hydrodynamic_info=True)
+    packed = physics - (rust_off - rust)
     venv = batch(num_envs, 1)
     venv.reset(seed=0)
 
@@ -128,8 +137,9 @@ def cpu_split(num_envs: int, steps: int, repeats: int = 3) -> dict[str, float]:
 
     python = _best(py_once, repeats)
     return {
-        "physics": physics * 1e6,
-        "observation_reward": (rust - physics) * 1e6,
+        "physics_one_env_at_a_time": physics * 1e6,
+        "physics": packed * 1e6,
+        "observation_reward": (rust - packed) * 1e6,
         "info_hydrodynamic_opt_in": (rust_hydro - rust) * 1e6,
         "python_boundary": (python - rust) * 1e6,
         "total_default": python * 1e6,
@@ -170,6 +180,11 @@ def main() -> None:
     r["batched_all_cores"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
     r["batched_all_cores_hydrodynamic_info"] = vector_steps_per_s(
         batch(args.num_envs, None, hydrodynamic_info=True), args.vector_steps, args.repeats)
+    # The same batch one env at a time (no SIMD lanes), for the A/B in the same run.
+    mode = underwater_arm.simd_mode()
+    underwater_arm.simd_mode("off")
+    r["batched_all_cores_simd_off"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
+    underwater_arm.simd_mode(mode)
     cpu: list[float] = []
     r["batched_1_thread"] = vector_steps_per_s(batch(args.num_envs, 1), args.vector_steps, args.repeats, cpu)
     r["batched_2_threads"] = vector_steps_per_s(batch(args.num_envs, 2), args.vector_steps, args.repeats, cpu)
@@ -187,7 +202,8 @@ def main() -> None:
     }
     result = {
         "machine": {"cores": cores, "platform": platform.platform(), "python": platform.python_version(),
-                    "gymnasium": gym.__version__, "underwater_arm": underwater_arm.__version__},
+                    "gymnasium": gym.__version__, "underwater_arm": underwater_arm.__version__,
+                    "simd_mode": underwater_arm.simd_mode()},
         "settings": vars(args) | {"out": str(args.out)},
         "load_average_before_after": [load_before, os.getloadavg()],
         "cpu_us_per_env_step_1_and_2_threads": [c * 1e6 for c in cpu],
@@ -197,7 +213,8 @@ def main() -> None:
         "ratios": {k: {"value": v, "target": t, "met": v >= t} for k, (v, t) in ratios.items()},
     }
     lines = [
-        f"Machine: {cores} cores, {platform.platform()}, Python {platform.python_version()}, gymnasium {gym.__version__}",
+        f"Machine: {cores} cores, {platform.platform()}, Python {platform.python_version()}, gymnasium {gym.__version__}; "
+        f"SIMD mode {underwater_arm.simd_mode()}",
         "",
         "| measurement | env-steps/s |",
         "|---|---:|",

@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 __version__: str
 __all__ = [
-    "ArmModel", "Disturbance", "FourierTrajectory", "Simulator", "TemperatureSchedule", "__version__",
+    "ArmModel", "Disturbance", "FourierTrajectory", "Simulator", "TemperatureSchedule", "__version__", "simd_mode",
     "Controller", "IdentifiedModel", "PARAMETER_NAMES", "base_parameter_indices",
     "generate_identification_data", "identify", "optimise_excitation", "paper_identification",
     "paper_identification_trajectory", "random_tracking_trajectory", "regressor",
@@ -247,6 +247,7 @@ class Controller:
         **scenario: Any,
     ) -> list[dict[str, Any]]: ...
 
+def simd_mode(mode: str | None = None) -> str: ...
 def regressor(model: ArmModel, q: _Vec, qd: _Vec, qdd: _Vec, sign_epsilon: float = 0.02) -> _F64: ...
 def true_parameters(model: ArmModel) -> _F64: ...
 def generate_identification_data(
