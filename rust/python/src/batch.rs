@@ -37,16 +37,7 @@ where
             .enumerate()
             .map_init(
                 || Data::new(model),
-                |data, (c, chunk)| {
-                    for (k, o) in chunk.chunks_mut(width).enumerate() {
-                        let r = c * CHUNK + k;
-                        f(model, data, r, o).map_err(|e| at_row(e, what, r))?;
-                        if o.iter().any(|v| !v.is_finite()) {
-                            uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
-                        }
-                    }
-                    Ok(())
-                },
+                |data, (c, chunk)| rows_one_by_one(&f, model, data, what, c * CHUNK, chunk, width),
             )
             .collect()
     });
@@ -115,13 +106,7 @@ where
                                 }
                             }
                         } else {
-                            for (l, o) in group.chunks_mut(width).enumerate() {
-                                let r = r0 + l;
-                                f(model, data, r, o).map_err(|e| at_row(e, what, r))?;
-                                if o.iter().any(|v| !v.is_finite()) {
-                                    uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
-                                }
-                            }
+                            rows_one_by_one(&f, model, data, what, r0, group, width)?;
                         }
                     }
                     Ok(())
@@ -133,6 +118,22 @@ where
         r.map_err(to_py)?;
     }
     Ok(out)
+}
+
+/// Rows `r0..` of `out` (`width` values each) by `f`, one at a time; stops at the first error
+/// (a non-finite result included).
+fn rows_one_by_one<F>(f: &F, model: &Model, data: &mut Data, what: &str, r0: usize, out: &mut [f64], width: usize) -> uwarm_core::Result<()>
+where
+    F: Fn(&Model, &mut Data, usize, &mut [f64]) -> uwarm_core::Result<()>,
+{
+    for (k, o) in out.chunks_mut(width).enumerate() {
+        let r = r0 + k;
+        f(model, data, r, o).map_err(|e| at_row(e, what, r))?;
+        if o.iter().any(|v| !v.is_finite()) {
+            uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+        }
+    }
+    Ok(())
 }
 
 fn at_row(e: Error, what: &str, r: usize) -> Error {
