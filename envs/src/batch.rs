@@ -7,8 +7,10 @@
 //! whatever the number of threads or the split of the work.
 //!
 //! The calling thread steps envs too: the pool has `threads − 1` workers, and the caller and
-//! the workers take chunks of [`CHUNK`] envs from a shared queue until none are left
-//! (`workers.rs`), so a worker that wakes up late just takes fewer chunks.
+//! the workers take chunks (guided: about the envs left / (2 × threads), a multiple of
+//! [`CHUNK`]) from a shared queue until none are left (`workers.rs`), so a worker that wakes up
+//! late just takes fewer chunks. Within a chunk, the envs that share their model step four at a
+//! time as SIMD lanes ([`Env::step_pack`]).
 
 use crate::env::{Env, StepResult};
 use crate::workers::{Rows, RowsMut, SplitFront, Workers};
@@ -177,10 +179,11 @@ impl SplitFront for OutRows<'_> {
     }
 }
 
-/// Envs per chunk of the work split: small, so that the threads end together (a caller that
-/// finds the queue empty waits for at most one chunk per worker, about 15 µs of the paper arm's
-/// envs), and large enough that taking one (a lock) is negligible. Chunks of 4 to 32 envs cost
-/// the same CPU time in the measurements of docs/performance.md.
+/// The smallest chunk of the work split, and the unit of every chunk (two packs of four
+/// lanes): the last chunks are this small, so that the threads end together (a caller that
+/// finds the queue empty waits for at most one chunk per worker, about 8 µs of the paper arm's
+/// envs); the first are large (guided scheduling), so that the queue's lock is taken about a
+/// dozen times per step of 256 envs, not 32 (docs/performance.md).
 pub const CHUNK: usize = 8;
 
 /// A batch of envs with a thread pool.

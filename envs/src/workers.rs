@@ -229,9 +229,11 @@ impl Workers {
         }
     }
 
-    /// Apply `f` to `n` rows of `work` in chunks of `chunk` rows (the last may be shorter),
-    /// taken from a shared queue by the caller and the workers until none are left. Every
-    /// chunk runs, even after one failed; the error returned is that of the failing chunk
+    /// Apply `f` to `n` rows of `work` in chunks taken from a shared queue by the caller and
+    /// the workers until none are left. Guided scheduling: a chunk is a multiple of `chunk` rows
+    /// (the last may be shorter), about the rows left / (2 × threads), so large first and
+    /// `chunk` at the end: few takes of the queue's lock, and the threads still end together.
+    /// Every chunk runs, even after one failed; the error returned is that of the failing chunk
     /// nearest the front (within a chunk, `f` decides: the batch stops at its first error).
     pub(crate) fn run_chunks<W, F>(&mut self, n: usize, chunk: usize, work: W, f: F) -> Result<()>
     where
@@ -244,6 +246,7 @@ impl Workers {
             next: usize,
         }
         let chunk = chunk.max(1);
+        let threads = self.threads;
         let queue = Mutex::new(Queue { rest: work, left: n, next: 0 });
         let first_error: Mutex<Option<(usize, Error)>> = Mutex::new(None);
         let job = || loop {
@@ -252,7 +255,7 @@ impl Workers {
                 if q.left == 0 {
                     break;
                 }
-                let k = q.left.min(chunk);
+                let k = q.left.min(guided(q.left, chunk, threads));
                 q.left -= k;
                 q.next += 1;
                 (q.next - 1, q.rest.split_front(k))
@@ -270,6 +273,13 @@ impl Workers {
             None => Ok(()),
         }
     }
+}
+
+/// The next chunk's size with `left` rows left: about left / (2 × threads), rounded up to a
+/// multiple of `chunk`, at least `chunk`.
+fn guided(left: usize, chunk: usize, threads: usize) -> usize {
+    let share = left / (2 * threads.max(1));
+    share.div_ceil(chunk).max(1) * chunk
 }
 
 impl Drop for Workers {
@@ -328,6 +338,21 @@ mod tests {
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     #[test]
+    fn guided_chunks_shrink_to_the_minimum() {
+        // 256 rows, 2 threads, multiples of 8: 64, 48, 40, 32, … down to 8.
+        let (mut left, mut sizes) = (256, vec![]);
+        while left > 0 {
+            let k = left.min(guided(left, 8, 2));
+            sizes.push(k);
+            left -= k;
+        }
+        assert_eq!(sizes[..3], [64, 48, 40]);
+        assert!(sizes.windows(2).all(|w| w[0] >= w[1]) && *sizes.last().unwrap() <= 8);
+        assert_eq!(sizes.iter().sum::<usize>(), 256);
+        assert_eq!(guided(3, 8, 4), 8);
+    }
+
+    #[test]
     fn every_row_once_first_error_by_position_any_thread_count() {
         for threads in 1..=4 {
             let mut w = Workers::new(threads).unwrap();
@@ -336,7 +361,10 @@ mod tests {
                 let mut seen = vec![0u32; n];
                 let ids: Vec<usize> = (0..n).collect();
                 w.run_chunks(n, chunk, (RowsMut(&mut seen[..], 1), Rows(&ids[..], 1)), |(s, i)| {
-                    assert!(s.0.len() <= chunk && s.0.len() == i.0.len());
+                    // A multiple of `chunk` rows, but the last chunk; never more than a share.
+                    let last = i.0.last() == Some(&(n - 1));
+                    assert!(!s.0.is_empty() && s.0.len() == i.0.len() && (s.0.len() % chunk == 0 || last));
+                    assert!(s.0.len() <= guided(n, chunk, threads));
                     for (s, i) in s.0.iter_mut().zip(i.0) {
                         *s += 1 + *i as u32;
                     }
