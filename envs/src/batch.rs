@@ -14,7 +14,9 @@
 
 use crate::env::{Env, StepResult};
 use crate::workers::{Rows, RowsMut, SplitFront, Workers};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 use uwarm_core::error::{check_finite, check_len};
 use uwarm_core::scalar::LANES;
 use uwarm_core::{Error, FourierTrajectory, Model, Result};
@@ -219,7 +221,20 @@ impl BatchEnv {
         let first = Env::new(model, config)?;
         let envs = vec![first; num_envs];
         let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-        let pool = Workers::new(threads)?;
+        let mut pool = Workers::new(threads)?;
+        // Each thread's workspace for packs of SIMD lanes, now, so that no step allocates: every
+        // thread runs this job once and waits (up to 1 s) until all have, so that each worker
+        // wakes up to take it while the others still run it.
+        let model = envs[0].model().clone();
+        let arrived = AtomicUsize::new(0);
+        pool.run(&|| {
+            uwarm_core::sim::prepare_pack_workspace(&model);
+            arrived.fetch_add(1, Ordering::SeqCst);
+            let t0 = Instant::now();
+            while arrived.load(Ordering::SeqCst) < threads && t0.elapsed() < Duration::from_secs(1) {
+                std::thread::yield_now();
+            }
+        });
         Ok(BatchEnv { needs_reset: vec![false; num_envs], envs, pool, was_reset: false, autoreset: true })
     }
 

@@ -1,8 +1,9 @@
 //! An env step allocates nothing on the heap: a counting global allocator watches
 //! `Env::step` (every scenario option that runs per step: random trajectory, domain
 //! randomisation, observation noise, preview, frame_skip, hydrodynamic info) and
-//! `BatchEnv::step` on one to three threads (the caller and its workers), after a warm-up
-//! step, between resets.
+//! `BatchEnv::step` on one to three threads (the caller and its workers), with and without
+//! domain randomisation (packs of SIMD lanes form only without), after a warm-up step, between
+//! resets.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -44,7 +45,7 @@ fn full_config() -> ScenarioConfig {
 fn main() {
     env_step_does_not_allocate();
     batch_step_does_not_allocate();
-    println!("no_alloc: Env::step and BatchEnv::step on 1, 2 and 3 threads allocate nothing: ok");
+    println!("no_alloc: Env::step and BatchEnv::step (one env at a time and in SIMD packs) on 1, 2 and 3 threads allocate nothing: ok");
 }
 
 fn env_step_does_not_allocate() {
@@ -64,10 +65,17 @@ fn env_step_does_not_allocate() {
     }
 }
 
+/// No domain randomisation: one model for every env, so the batch steps packs of SIMD lanes
+/// (docs/model.md §7); frame skip, noise, preview and the hydrodynamic info on.
+fn shared_config() -> ScenarioConfig {
+    ScenarioConfig { randomization: DomainRandomization::default(), ..full_config() }
+}
+
 fn batch_step_does_not_allocate() {
-    for threads in [1, 2, 3] {
-        let n = 20; // 2½ chunks
-        let mut b = BatchEnv::new(Arc::new(uwarm_core::paper_model()), full_config(), n, Some(threads)).unwrap();
+    for (threads, cfg, hydro) in [(1, full_config(), false), (2, full_config(), false), (3, full_config(), false), (1, shared_config(), true), (2, shared_config(), true), (3, shared_config(), false)] {
+        let n = 22; // guided chunks of 8, the last of 6 (packs of 4 and 2)
+        let mut b = BatchEnv::new(Arc::new(uwarm_core::paper_model()), cfg, n, Some(threads)).unwrap();
+        b.set_compute_hydrodynamics(hydro);
         let (d, dof) = (b.obs_dim(), b.dof());
         let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
         let mut obs = vec![0.0; n * d];

@@ -9,7 +9,7 @@ use crate::disturbance::{Disturbance, DisturbanceState, TemperatureSchedule};
 use crate::dynamics::{rnea_pass, Breakdown, Data};
 use crate::error::{check_vec, Error, Result};
 use crate::kernel::{self, Pass, StepOut, Workspace};
-use crate::model::{Effects, Model};
+use crate::model::{Effects, Model, MAX_DOF};
 use crate::scalar::{F64x4, LANES};
 use simba::simd::AutoSimd;
 use std::cell::RefCell;
@@ -365,9 +365,17 @@ impl Simulator {
 }
 
 thread_local! {
-    /// The pack workspace of this thread, for [`Simulator::step_lanes`] (allocated on first use
-    /// and again only when the dof changes).
-    static LANE_WS: RefCell<Option<Workspace<F64x4>>> = const { RefCell::new(None) };
+    /// The pack workspaces of this thread, one per dof, for [`Simulator::step_pack`]: allocated
+    /// on first use (or by [`prepare_pack_workspace`]) and kept, so a step allocates nothing.
+    static LANE_WS: RefCell<[Option<Workspace<F64x4>>; MAX_DOF]> = const { RefCell::new([const { None }; MAX_DOF]) };
+}
+
+/// Allocate this thread's pack workspace for `model`'s dof now, so that no later step on this
+/// thread allocates (the batch calls it on each of its threads when it is built).
+pub fn prepare_pack_workspace(model: &Model) {
+    LANE_WS.with_borrow_mut(|ws| {
+        ws[model.dof() - 1].get_or_insert_with(|| Workspace::new(model));
+    });
 }
 
 /// The semi-implicit step of the live lanes as one pack (the dead lanes compute a copy of lane
@@ -396,10 +404,8 @@ fn lanes_n<const N: usize>(
     // SAFETY: every field of StepOut is f64 lanes, for which all-zero bits are 0.0.
     let mut out: StepOut<F64x4, N> = unsafe { std::mem::MaybeUninit::zeroed().assume_init() };
     let failed = LANE_WS.with_borrow_mut(|ws| {
-        if ws.as_ref().is_none_or(|w| w.rotation.len() != N) {
-            *ws = Some(Workspace::new(model));
-        }
-        semi_implicit_pack::<N>(model, ws.as_mut().unwrap(), &q, &qd, &u, k, &mut out)
+        let ws = ws[N - 1].get_or_insert_with(|| Workspace::new(model));
+        semi_implicit_pack::<N>(model, ws, &q, &qd, &u, k, &mut out)
     });
     let mut bad = [false; LANES];
     for (l, lane) in lanes.iter_mut().enumerate() {
