@@ -16,6 +16,8 @@ use rand_distr::{Distribution, StandardNormal};
 use std::sync::Arc;
 use uwarm_core::error::{check_len, check_vec};
 use uwarm_core::observation::{base_len, write_observation};
+use uwarm_core::model::MAX_DOF;
+use uwarm_core::pack::{self, Query};
 use uwarm_core::scalar::LANES;
 use uwarm_core::{Effects, Error, FourierTrajectory, Model, Result, Simulator};
 
@@ -431,21 +433,32 @@ impl Env {
             }
             let stepped: [bool; LANES] = std::array::from_fn(|l| sims[l].is_some());
             Simulator::step_pack(&mut sims, &mut sim_results);
+            // The hydrodynamic info of the frame's successful steps, as one pack too.
+            let mut hydro = [false; LANES];
             for l in 0..LANES {
                 if !stepped[l] {
                     continue;
                 }
                 let env = &mut *envs[l].as_mut().unwrap().0;
                 let r = std::mem::replace(&mut sim_results[l], Ok(()));
-                match env.end_frame(r, &mut frames[l]) {
-                    Ok(true) => {}
-                    Ok(false) => live[l] = false,
+                // As end_frame: the info of a step that succeeded (the frame loop may still end).
+                let due = r.is_ok() && env.compute_hydrodynamics;
+                match env.end_frame_with(r, &mut frames[l], false) {
+                    Ok(go) => {
+                        live[l] = go;
+                        hydro[l] = due;
+                    }
                     Err(err) => {
                         live[l] = false;
                         frames[l].failed = true;
                         results[l] = Err(err);
                     }
                 }
+            }
+            if let Err((l, err)) = Env::add_hydrodynamic_torque_pack(envs, &hydro) {
+                live[l] = false;
+                frames[l].failed = true;
+                results[l] = Err(err);
             }
         }
         for (l, e) in envs.iter_mut().enumerate() {
@@ -483,6 +496,12 @@ impl Env {
     /// end); returns whether the next frame runs (not after a joint-limit violation or a
     /// divergence, which ends the episode).
     fn end_frame(&mut self, r: uwarm_core::Result<()>, fr: &mut Frames) -> Result<bool> {
+        self.end_frame_with(r, fr, true)
+    }
+
+    /// [`Env::end_frame`], with the hydrodynamic info added here (`hydro`) or left to the
+    /// caller ([`Env::add_hydrodynamic_torque_pack`]).
+    fn end_frame_with(&mut self, r: uwarm_core::Result<()>, fr: &mut Frames, hydro: bool) -> Result<bool> {
         let n = self.dof();
         fr.done += 1;
         match r {
@@ -494,7 +513,7 @@ impl Env {
                     self.info.disturbance_torque[i] += rec.disturbance[i];
                     self.info.friction_torque[i] += rec.friction[i];
                 }
-                if self.compute_hydrodynamics {
+                if hydro && self.compute_hydrodynamics {
                     self.add_hydrodynamic_torque()?;
                 }
                 Ok(!fr.violated)
@@ -561,10 +580,27 @@ impl Env {
     /// minus the dry, frictionless inverse dynamics (rigid body, full weight, rotor). Equal to
     /// `Simulator::last_breakdown().hydrodynamic(i)` to rounding, at a fraction of its cost.
     fn add_hydrodynamic_torque(&mut self) -> Result<()> {
-        let e = self.sim.model.effects;
-        if !(e.drag || e.added_mass || e.buoyancy) || self.sim.model.water_density == 0.0 {
+        if !self.wet() {
             return Ok(()); // exactly zero, not a rounding-level difference
         }
+        self.wet_torque();
+        let last = &self.sim.last;
+        let dry = uwarm_core::rnea(&self.dry, &mut self.dry_data, &last.q_prev, &last.qd_prev, &last.qdd, last.temperature)?;
+        for (h, (w, d)) in self.info.hydrodynamic_torque.iter_mut().zip(self.wet_tau.iter().zip(dry.iter())) {
+            *h += w - d;
+        }
+        Ok(())
+    }
+
+    /// Whether the episode model has water effects (else the hydrodynamic torque is exactly 0).
+    fn wet(&self) -> bool {
+        let e = self.sim.model.effects;
+        (e.drag || e.added_mass || e.buoyancy) && self.sim.model.water_density != 0.0
+    }
+
+    /// The wet inverse dynamics without friction M(q_k) q̈ + n(q_k, q̇_k) of the last step into
+    /// `wet_tau`, from the step's own bias and mass matrix.
+    fn wet_torque(&mut self) {
         let n = self.dof();
         let last = &self.sim.last;
         let m = &self.sim.data.mass_matrix;
@@ -575,9 +611,54 @@ impl Env {
             }
             self.wet_tau[i] = t;
         }
-        let dry = uwarm_core::rnea(&self.dry, &mut self.dry_data, &last.q_prev, &last.qd_prev, &last.qdd, last.temperature)?;
-        for i in 0..n {
-            self.info.hydrodynamic_torque[i] += self.wet_tau[i] - dry[i];
+    }
+
+    /// [`Env::add_hydrodynamic_torque`] for the envs of a pack flagged in `due`: their dry
+    /// inverse dynamics as one pack of SIMD lanes when at least two share their dry model (the
+    /// same bits as one at a time, docs/model.md §7), else one at a time. On an error, the lane
+    /// and the error (the others are done).
+    fn add_hydrodynamic_torque_pack(envs: &mut [Option<(&mut Env, &[f64], &mut [f64])>; LANES], due: &[bool; LANES]) -> std::result::Result<(), (usize, Error)> {
+        let wet: [bool; LANES] = std::array::from_fn(|l| due[l] && envs[l].as_ref().is_some_and(|e| e.0.wet()));
+        let Some(first) = wet.iter().position(|&w| w) else { return Ok(()) };
+        let dry = envs[first].as_ref().unwrap().0.dry.clone();
+        let n = dry.dof();
+        let finite = |e: &Env| {
+            let l = &e.sim.last;
+            [&l.q_prev, &l.qd_prev, &l.qdd].iter().all(|v| v.len() == n && v.iter().all(|x| x.is_finite()))
+        };
+        let packable = uwarm_core::sim::pack_mode() != uwarm_core::sim::PackMode::Off
+            && wet.iter().filter(|&&w| w).count() > 1
+            && (0..LANES).filter(|&l| wet[l]).all(|l| {
+                let e = &*envs[l].as_ref().unwrap().0;
+                Arc::ptr_eq(&e.dry, &dry) && finite(e)
+            });
+        if !packable {
+            for l in 0..LANES {
+                if wet[l] {
+                    envs[l].as_mut().unwrap().0.add_hydrodynamic_torque().map_err(|e| (l, e))?;
+                }
+            }
+            return Ok(());
+        }
+        let lanes: [usize; LANES] = std::array::from_fn(|l| if wet[l] { l } else { first });
+        let mut out = [0.0; LANES * MAX_DOF];
+        {
+            let rows: [(&[f64], &[f64], &[f64]); LANES] = lanes.map(|l| {
+                let last = &envs[l].as_ref().unwrap().0.sim.last;
+                (&last.q_prev[..], &last.qd_prev[..], &last.qdd[..])
+            });
+            // The dry model has no friction: the temperature is not read.
+            uwarm_core::sim::with_pack_workspace(&dry, |ws| pack::eval(&dry, ws, Query::InverseDynamics, &rows, 25.0, &mut out[..LANES * n]));
+        }
+        for l in 0..LANES {
+            if !wet[l] {
+                continue;
+            }
+            let env = &mut *envs[l].as_mut().unwrap().0;
+            env.wet_torque();
+            for (i, h) in env.info.hydrodynamic_torque.iter_mut().enumerate() {
+                *h += env.wet_tau[i] - out[l * n + i];
+            }
         }
         Ok(())
     }

@@ -370,6 +370,11 @@ thread_local! {
     static LANE_WS: RefCell<[Option<Workspace<F64x4>>; MAX_DOF]> = const { RefCell::new([const { None }; MAX_DOF]) };
 }
 
+/// Run `f` with this thread's pack workspace for `model`'s dof (made on first use).
+pub fn with_pack_workspace<R>(model: &Model, f: impl FnOnce(&mut Workspace<F64x4>) -> R) -> R {
+    LANE_WS.with_borrow_mut(|ws| f(ws[model.dof() - 1].get_or_insert_with(|| Workspace::new(model))))
+}
+
 /// Allocate this thread's pack workspace for `model`'s dof now, so that no later step on this
 /// thread allocates (the batch calls it on each of its threads when it is built).
 pub fn prepare_pack_workspace(model: &Model) {
