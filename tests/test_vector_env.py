@@ -101,6 +101,8 @@ def test_simd_mode_is_checked_and_reported():
     assert before in ("off", "lanes", "avx2")
     with pytest.raises(errors.InvalidParameterError, match="mode"):
         underwater_arm.simd_mode("fast")
+    with pytest.raises(errors.InputTypeError, match="mode"):
+        underwater_arm.simd_mode(5)
     assert underwater_arm.simd_mode() == before
     assert underwater_arm.simd_mode("off") == "off"
     assert underwater_arm.simd_mode("lanes") == "lanes"

@@ -976,9 +976,9 @@ impl Simulator {
 /// The environment variable `UWARM_SIMD` sets the starting mode.
 #[pyfunction]
 #[pyo3(signature = (mode=None))]
-fn simd_mode(mode: Option<&str>) -> PyResult<&'static str> {
+fn simd_mode(mode: Option<Text>) -> PyResult<&'static str> {
     use core::sim::{pack_mode, set_pack_mode, PackMode};
-    let m = match mode {
+    let m = match mode.as_ref().map(|t| t.0.as_str()) {
         None => pack_mode(),
         Some("off") => set_pack_mode(PackMode::Off),
         Some("lanes") => set_pack_mode(PackMode::Lanes),
