@@ -92,7 +92,10 @@ fn apply(text: &str, m: &Mutation) -> String {
         }
         Mutation::DeleteLine(k) | Mutation::DuplicateLine(k) => {
             let mut lines: Vec<&str> = text.lines().collect();
-            let k = k % lines.len().max(1);
+            if lines.is_empty() {
+                return text.to_string(); // an earlier mutation left nothing to delete or copy
+            }
+            let k = k % lines.len();
             if matches!(m, Mutation::DeleteLine(_)) {
                 lines.remove(k);
             } else {
