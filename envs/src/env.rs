@@ -622,9 +622,10 @@ impl Env {
         let Some(first) = wet.iter().position(|&w| w) else { return Ok(()) };
         let dry = envs[first].as_ref().unwrap().0.dry.clone();
         let n = dry.dof();
+        // The row checks of uwarm_core::rnea (a refused row is left to it, one at a time).
         let finite = |e: &Env| {
             let l = &e.sim.last;
-            [&l.q_prev, &l.qd_prev, &l.qdd].iter().all(|v| v.len() == n && v.iter().all(|x| x.is_finite()))
+            [("q", &l.q_prev), ("qd", &l.qd_prev), ("qdd", &l.qdd)].iter().all(|(name, v)| check_vec(name, v, n).is_ok())
         };
         let packable = uwarm_core::sim::pack_mode() != uwarm_core::sim::PackMode::Off
             && wet.iter().filter(|&&w| w).count() > 1

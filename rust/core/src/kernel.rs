@@ -412,7 +412,8 @@ pub fn spd_solve_lanes<T: Lane, const N: usize>(mass: &SMatrix<T, N, N>, extra: 
             l[(i, j)] /= root;
         }
     }
-    let original = *rhs;
+    // The failed lanes' right-hand side, kept (copied only when some lane failed).
+    let original = if failed.any() { Some(*rhs) } else { None };
     // L y = b, by columns.
     for i in 0..N {
         let coeff = rhs[i] / l[(i, i)];
@@ -426,7 +427,7 @@ pub fn spd_solve_lanes<T: Lane, const N: usize>(mass: &SMatrix<T, N, N>, extra: 
         let dot = nalgebra_dot(|k| l[(i + 1 + k, i)] * rhs[i + 1 + k], N - 1 - i);
         rhs[i] = (rhs[i] - dot) / l[(i, i)];
     }
-    if failed.any() {
+    if let Some(original) = original {
         for i in 0..N {
             rhs[i] = original[i].select(failed, rhs[i]);
         }

@@ -378,9 +378,7 @@ pub fn with_pack_workspace<R>(model: &Model, f: impl FnOnce(&mut Workspace<F64x4
 /// Allocate this thread's pack workspace for `model`'s dof now, so that no later step on this
 /// thread allocates (the batch calls it on each of its threads when it is built).
 pub fn prepare_pack_workspace(model: &Model) {
-    LANE_WS.with_borrow_mut(|ws| {
-        ws[model.dof() - 1].get_or_insert_with(|| Workspace::new(model));
-    });
+    with_pack_workspace(model, |_| ());
 }
 
 /// The semi-implicit step of the live lanes as one pack (the dead lanes compute a copy of lane
@@ -408,10 +406,7 @@ fn lanes_n<const N: usize>(
     let k = AutoSimd(src.map(|l| kelvin[l]));
     // SAFETY: every field of StepOut is f64 lanes, for which all-zero bits are 0.0.
     let mut out: StepOut<F64x4, N> = unsafe { std::mem::MaybeUninit::zeroed().assume_init() };
-    let failed = LANE_WS.with_borrow_mut(|ws| {
-        let ws = ws[N - 1].get_or_insert_with(|| Workspace::new(model));
-        semi_implicit_pack::<N>(model, ws, &q, &qd, &u, k, &mut out)
-    });
+    let failed = with_pack_workspace(model, |ws| semi_implicit_pack::<N>(model, ws, &q, &qd, &u, k, &mut out));
     let mut bad = [false; LANES];
     for (l, lane) in lanes.iter_mut().enumerate() {
         let (true, Some((sim, _))) = (live[l], lane) else { continue };
