@@ -105,14 +105,14 @@ impl Cylinder {
 
     /// Quadrature points r_k (link frame) and weights w_k (m) along the axis.
     pub fn strips(&self, n: usize) -> Vec<(Vector3<f64>, f64)> {
+        self.axial_strips(n).into_iter().map(|(s, w)| (self.start + self.axis * s, w)).collect()
+    }
+
+    /// The same quadrature as distances s_k along the axis from the start point (r_k = p₀ + s_k u,
+    /// m) and weights w_k (m).
+    pub fn axial_strips(&self, n: usize) -> Vec<(f64, f64)> {
         let (x, w) = gauss_legendre(n);
-        x.iter()
-            .zip(&w)
-            .map(|(xi, wi)| {
-                let s = 0.5 * self.length * (1.0 + xi);
-                (self.start + self.axis * s, 0.5 * self.length * wi)
-            })
-            .collect()
+        x.iter().zip(&w).map(|(xi, wi)| (0.5 * self.length * (1.0 + xi), 0.5 * self.length * wi)).collect()
     }
 
     /// Added-mass spatial inertia Λ (6×6, (linear, angular), about the link origin),

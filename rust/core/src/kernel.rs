@@ -223,24 +223,30 @@ pub(crate) fn rnea_body<T: Lane>(
         if let Some(cyl) = &l.cylinder {
             if eff.drag {
                 // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
+                // Along the axis (r_k = p₀ + s_k u) the strip velocity is affine, v_k = b + s_k d, so
+                // P v_k = P b + s_k P d, and the moment Σ r_k × f_k = p₀ × Σ f_k + u × Σ s_k f_k.
                 let k = 0.5 * model.water_density * cyl.drag_coefficient * cyl.diameter;
                 let cax = c3::<T>(&cyl.axis);
-                for (r, wk) in &model.strips[i] {
-                    let r = c3::<T>(r);
-                    let vk = vel + w.cross(&r) - vc;
-                    let u = vk - cax * cax.dot(&vk);
+                let p0 = c3::<T>(&cyl.start);
+                let b = vel + w.cross(&p0) - vc;
+                let d = w.cross(&cax);
+                let (pb, pd) = (b - cax * cax.dot(&b), d - cax * cax.dot(&d));
+                let (mut fsum, mut ssum) = (z3, z3);
+                for &(s, wk) in &model.axial_strips[i] {
+                    let s: T = c(s);
+                    let u = pb + pd * s;
                     let speed = u.norm();
                     // |u| u is C¹ with zero derivative at u = 0 (where √ is not): skip the strip
                     // (lane by lane: the sums of a lane at rest are kept as they were).
                     let moving = speed.simd_gt(T::zero());
                     if moving.any() {
                         let fk = u * (c::<T>(k * wk) * speed);
-                        let (fd, md) = (f[slot(DRAG)], m[slot(DRAG)]);
-                        let (fs, ms) = (fd + fk, md + r.cross(&fk));
-                        f[slot(DRAG)] = keep_where(moving, fs, fd);
-                        m[slot(DRAG)] = keep_where(moving, ms, md);
+                        fsum = keep_where(moving, fsum + fk, fsum);
+                        ssum = keep_where(moving, ssum + fk * s, ssum);
                     }
                 }
+                f[slot(DRAG)] += fsum;
+                m[slot(DRAG)] += p0.cross(&fsum) + cax.cross(&ssum);
             }
             if eff.added_mass {
                 // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), docs/model.md §6.

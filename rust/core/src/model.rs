@@ -113,6 +113,8 @@ pub struct Model {
     pub gauss_points: usize,
     /// Per link: Gauss points r_k (link frame) and weights w_k (m), precomputed.
     pub(crate) strips: Vec<Vec<(Vector3<f64>, f64)>>,
+    /// Per link: the same points as distances s_k along the axis from its start (m), and w_k.
+    pub(crate) axial_strips: Vec<Vec<(f64, f64)>>,
     /// Per link: added-mass spatial inertia Λ (6×6, (linear, angular), about the origin).
     pub(crate) added_mass_inertia: Vec<nalgebra::Matrix6<f64>>,
     /// Per link: rotational inertia about the origin I_O (3×3), precomputed.
@@ -225,6 +227,7 @@ impl Model {
             effects: Effects::default(),
             gauss_points,
             strips: vec![],
+            axial_strips: vec![],
             added_mass_inertia: vec![],
             inertia_origin: vec![],
             rigid_inertia: vec![],
@@ -254,6 +257,11 @@ impl Model {
             .links
             .iter()
             .map(|l| l.cylinder.as_ref().map(|c| c.strips(self.gauss_points)).unwrap_or_default())
+            .collect();
+        self.axial_strips = self
+            .links
+            .iter()
+            .map(|l| l.cylinder.as_ref().map(|c| c.axial_strips(self.gauss_points)).unwrap_or_default())
             .collect();
         self.added_mass_inertia = self
             .links

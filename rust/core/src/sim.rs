@@ -302,7 +302,7 @@ impl Simulator {
         let qd = SVector::<f64, N>::from_column_slice(self.state.qd.as_slice());
         let u = SVector::<f64, N>::from_fn(|i, _| self.last.tau_applied[i] + self.last.disturbance[i]);
         let mut out = StepOut::<f64, N>::default();
-        let r = kernel::semi_implicit(&self.model, &mut self.data.ws, &q, &qd, &u, kelvin, &mut out);
+        let r = semi_implicit_one::<N>(&self.model, &mut self.data.ws, &q, &qd, &u, kelvin, &mut out);
         self.state.q.copy_from_slice(out.q.as_slice());
         self.state.qd.copy_from_slice(out.qd.as_slice());
         self.last.friction.copy_from_slice(out.friction.as_slice());
@@ -511,4 +511,41 @@ unsafe fn semi_implicit_avx2<const N: usize>(
     out: &mut StepOut<F64x4, N>,
 ) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
     kernel::semi_implicit_body::<F64x4, N, true>(model, ws, q, qd, u, k, out)
+}
+
+/// The scalar step ([`kernel::semi_implicit`]), in the AVX2 build in [`PackMode::Avx2`]: the
+/// same IEEE operations in the same order (no FMA), so the same bits, with wider registers
+/// for the 3- and 6-vectors.
+#[inline]
+fn semi_implicit_one<const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<f64>,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    u: &SVector<f64, N>,
+    k: f64,
+    out: &mut StepOut<f64, N>,
+) -> Result<()> {
+    #[cfg(target_arch = "x86_64")]
+    if pack_mode() == PackMode::Avx2 {
+        // SAFETY: AVX2 is present (checked at run time).
+        let failed = unsafe { semi_implicit_one_avx2::<N>(model, ws, q, qd, u, k, out) };
+        return if failed { Err(Error::NotPositiveDefinite { what: "mass matrix".into() }) } else { Ok(()) };
+    }
+    kernel::semi_implicit(model, ws, q, qd, u, k, out)
+}
+
+/// The scalar step compiled for AVX2, its passes inlined (as [`semi_implicit_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn semi_implicit_one_avx2<const N: usize>(
+    model: &Model,
+    ws: &mut Workspace<f64>,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    u: &SVector<f64, N>,
+    k: f64,
+    out: &mut StepOut<f64, N>,
+) -> bool {
+    kernel::semi_implicit_body::<f64, N, true>(model, ws, q, qd, u, k, out)
 }
