@@ -7,7 +7,7 @@ Pre-generated actions for every env; best of ``--repeats`` timings.
   a ``SyncVectorEnv`` of 8 Reacher-v5 (target ≥ 50×);
 - the CPU time per env-step of the batch split into physics, observation/reward, the opt-in
   hydrodynamic info and the Python boundary (:func:`cpu_split`); the load average before;
-- thread scaling of the batch from 1 to 2 threads (target ≥ 1.8×).
+- thread scaling of the batch from 1 to 2 threads, their timings alternating (target ≥ 1.8×).
 
 Usage: ``python benchmarks/bench_env.py [--steps 20000] [--out benchmarks/results]``. Prints a
 table and writes ``bench_env.json`` and ``bench_env.md`` (atomically) into ``--out``.
@@ -74,6 +74,25 @@ def vector_steps_per_s(venv, steps: int, repeats: int, cpu: list | None = None) 
     if cpu is not None:
         cpu.append(min(runs)[1] / (steps * shape[0]))
     return steps * shape[0] / best
+
+
+def interleaved_steps_per_s(venvs: list, steps: int, repeats: int, cpu: list) -> list[float]:
+    """Best env-steps/s of each vector env, their runs alternating; appends each one's process
+    CPU time per env-step of its best run to ``cpu``."""
+    shape = venvs[0].action_space.shape
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps,) + shape).astype(np.float32)
+    runs: list[list[tuple[float, float]]] = [[] for _ in venvs]
+    for _ in range(repeats):
+        for k, venv in enumerate(venvs):
+            venv.reset(seed=0)
+            step = venv.step
+            c = time.process_time()
+            t = time.perf_counter()
+            for a in actions:
+                step(a)
+            runs[k].append((time.perf_counter() - t, time.process_time() - c))
+    cpu.extend(min(rk)[1] / (steps * shape[0]) for rk in runs)
+    return [steps * shape[0] / min(rk)[0] for rk in runs]
 
 
 def cpu_split(num_envs: int, steps: int, repeats: int = 3) -> dict[str, float]:
@@ -185,9 +204,11 @@ def main() -> None:
     underwater_arm.simd_mode("off")
     r["batched_all_cores_simd_off"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
     underwater_arm.simd_mode(mode)
+    # 1 and 2 threads alternate, repeat by repeat (A/B interleaved: a slow phase of the virtual
+    # machine then hits both, and neither is always measured first).
     cpu: list[float] = []
-    r["batched_1_thread"] = vector_steps_per_s(batch(args.num_envs, 1), args.vector_steps, args.repeats, cpu)
-    r["batched_2_threads"] = vector_steps_per_s(batch(args.num_envs, 2), args.vector_steps, args.repeats, cpu)
+    r["batched_1_thread"], r["batched_2_threads"] = interleaved_steps_per_s(
+        [batch(args.num_envs, 1), batch(args.num_envs, 2)], args.vector_steps, args.repeats, cpu)
     # On a machine shared with other jobs the wall-clock scaling measures the contention; the
     # CPU time per env-step shows the parallel overhead: 2 × cpu(1) / cpu(2) is the scaling an
     # otherwise idle machine would give, if the work is balanced.
