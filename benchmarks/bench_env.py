@@ -7,6 +7,7 @@ Pre-generated actions for every env; best of ``--repeats`` timings.
   a ``SyncVectorEnv`` of 8 Reacher-v5 (target ≥ 50×);
 - the CPU time per env-step of the batch split into physics, observation/reward, the opt-in
   hydrodynamic info and the Python boundary (:func:`cpu_split`); the load average before;
+- the batch with domain randomisation of every kind (packs and one env at a time);
 - thread scaling of the batch from 1 to 2 threads, their timings alternating (target ≥ 1.8×).
 
 Usage: ``python benchmarks/bench_env.py [--steps 20000] [--out benchmarks/results]``. Prints a
@@ -203,6 +204,15 @@ def main() -> None:
     mode = underwater_arm.simd_mode()
     underwater_arm.simd_mode("off")
     r["batched_all_cores_simd_off"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
+    underwater_arm.simd_mode(mode)
+    # Domain randomisation of every kind: each env's model is drawn per episode, and the packs
+    # read each lane's constants from its own model; the same one env at a time.
+    dr = {"mass": (0.8, 1.2), "friction": (0.8, 1.2), "drag": (0.7, 1.3), "added_mass": (0.8, 1.2), "current": 0.1}
+    r["batched_all_cores_domain_randomized"] = vector_steps_per_s(
+        batch(args.num_envs, None, domain_randomization=dr), args.vector_steps, args.repeats)
+    underwater_arm.simd_mode("off")
+    r["batched_all_cores_domain_randomized_simd_off"] = vector_steps_per_s(
+        batch(args.num_envs, None, domain_randomization=dr), args.vector_steps, args.repeats)
     underwater_arm.simd_mode(mode)
     # 1 and 2 threads alternate, repeat by repeat (A/B interleaved: a slow phase of the virtual
     # machine then hits both, and neither is always measured first).

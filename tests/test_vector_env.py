@@ -14,10 +14,12 @@ import underwater_arm  # noqa: F401  (registers the ids)
 from underwater_arm import errors
 from underwater_arm.envs import UnderwaterArmVectorEnv
 
-# Short episodes, random trajectories, domain randomisation and noise: every stream is used.
+# Short episodes, random trajectories, domain randomisation of every kind and noise: every
+# stream is used, and the batch steps the envs' randomised models as the lanes of packs, each
+# lane with its own model's constants (docs/model.md §7).
 SCENARIO = dict(
     episode_duration=0.03,
-    domain_randomization={"mass": (0.9, 1.1), "current": 0.1},
+    domain_randomization={"mass": (0.9, 1.1), "friction": (0.8, 1.2), "drag": (0.7, 1.3), "added_mass": (0.9, 1.1), "current": 0.1},
     observation_noise=1e-4,
 )
 

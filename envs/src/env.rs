@@ -378,6 +378,8 @@ impl Env {
             }
             self.dry = Arc::new(m.with_effects(Effects::dry_frictionless()));
             self.sim.model = Arc::new(m);
+            // Variants of the nominal model step as the lanes of one pack in the batch.
+            self.sim.set_pack_family(&self.nominal);
         } else if !Arc::ptr_eq(&self.sim.model, &self.nominal) {
             self.sim.model = self.nominal.clone();
             self.dry = Arc::new(self.nominal.with_effects(Effects::dry_frictionless()));

@@ -94,13 +94,13 @@ fn main() {
     ] {
         let pass = Pass { effects, gravity: true, separate: false };
         time(name, n, || {
-            kernel::rnea_into(&model, &mut ws, black_box(qs.as_slice()), vs.as_slice(), &z, 25.0, pass, &mut tau, None);
+            kernel::rnea_into(&*model, &mut ws, black_box(qs.as_slice()), vs.as_slice(), &z, 25.0, pass, &mut tau, None);
             black_box(tau[0]);
         });
     }
     let mut m = SMatrix::<f64, 6, 6>::zeros();
     time("crba", n, || {
-        kernel::crba_into(&model, &mut ws, m.as_mut_slice());
+        kernel::crba_into(&*model, &mut ws, m.as_mut_slice());
         black_box(m[0]);
     });
     time("friction x6", n, || {

@@ -134,8 +134,18 @@ impl Friction {
     /// `linear_above`. The slope is clamped at 0 from below.
     #[inline(always)]
     pub fn torque_and_slope_t<T: Lane>(&self, qd: T, k: T) -> (T, T) {
-        let fc = c::<T>(self.coulomb[0]) + c::<T>(self.coulomb[1]) * k;
-        let fv = c::<T>(self.viscous[0]) + c::<T>(self.viscous[1]) * k;
+        let levels = [c(self.coulomb[0]), c(self.coulomb[1]), c(self.viscous[0]), c(self.viscous[1])];
+        self.torque_and_slope_with(levels, qd, k)
+    }
+
+    /// [`Friction::torque_and_slope_t`] with the levels [f_c0, f_c1, f_v0, f_v1] given (per lane
+    /// in a pack of domain-randomised envs: docs/model.md §7); the exponent, ε, the continuation
+    /// point and the law are this joint's.
+    #[inline(always)]
+    pub fn torque_and_slope_with<T: Lane>(&self, levels: [T; 4], qd: T, k: T) -> (T, T) {
+        let [c0, c1, v0, v1] = levels;
+        let fc = c0 + c1 * k;
+        let fv = v0 + v1 * k;
         let delta = c::<T>(self.exponent[0]) + c::<T>(self.exponent[1]) * k;
         let speed = qd.simd_abs();
         let (g, dg) = self.shape(speed, delta);
@@ -159,6 +169,12 @@ impl Friction {
     #[inline]
     pub fn torque_t<T: Lane>(&self, qd: T, k: T) -> T {
         self.torque_and_slope_t(qd, k).0
+    }
+
+    /// [`Friction::torque_t`] with the levels given ([`Friction::torque_and_slope_with`]).
+    #[inline(always)]
+    pub fn torque_with<T: Lane>(&self, levels: [T; 4], qd: T, k: T) -> T {
+        self.torque_and_slope_with(levels, qd, k).0
     }
 }
 

@@ -117,11 +117,18 @@ impl Cylinder {
 
     /// Added-mass spatial inertia Λ (6×6, (linear, angular), about the link origin),
     /// docs/model.md §6: Λ_ff = Σ κ P, Λ_fα = −Σ κ P[r]×, Λ_nf = Σ κ [r]×P, Λ_nα = −Σ κ [r]×P[r]×, κ = w ρ C_A A.
+    /// Computed as C_A times [`Cylinder::unit_added_mass_inertia`] (Λ is linear in C_A), so that
+    /// a pack of envs whose C_A differ forms each lane's Λ by the same products.
     pub fn added_mass_inertia(&self, strips: &[(Vector3<f64>, f64)], water_density: f64) -> Matrix6<f64> {
+        self.unit_added_mass_inertia(strips, water_density) * self.added_mass_coefficient
+    }
+
+    /// Λ for C_A = 1 (κ = w ρ A).
+    pub fn unit_added_mass_inertia(&self, strips: &[(Vector3<f64>, f64)], water_density: f64) -> Matrix6<f64> {
         let p = self.projector();
         let mut lam = Matrix6::zeros();
         for (r, w) in strips {
-            let kappa = w * water_density * self.added_mass_coefficient * self.area;
+            let kappa = w * water_density * self.area;
             let rx = skew(r);
             lam.fixed_view_mut::<3, 3>(0, 0).add_assign(&(p * kappa));
             lam.fixed_view_mut::<3, 3>(0, 3).add_assign(&(-p * rx * kappa));

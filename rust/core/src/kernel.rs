@@ -12,7 +12,7 @@
 use crate::error::{Error, Result};
 use crate::hydro::skew;
 use crate::model::{Effects, Model};
-use crate::scalar::{c, c3, c33, c66, Lane, Real};
+use crate::scalar::{c, c3, c33, c66, F64x4, Lane, Real, LANES};
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, SimdBool, Vector3, Vector6};
 
 pub(crate) const RIGID: usize = 0;
@@ -40,12 +40,12 @@ struct Composite<T: Lane> {
 }
 
 impl<T: Lane> Composite<T> {
-    #[inline]
-    fn of(m: &Matrix6<f64>) -> Self {
+    #[inline(always)]
+    fn of(m: &Matrix6<T>) -> Self {
         Composite {
-            a: c33(&m.fixed_view::<3, 3>(0, 0).into_owned()),
-            b: c33(&m.fixed_view::<3, 3>(0, 3).into_owned()),
-            c: c33(&m.fixed_view::<3, 3>(3, 3).into_owned()),
+            a: m.fixed_view::<3, 3>(0, 0).into_owned(),
+            b: m.fixed_view::<3, 3>(0, 3).into_owned(),
+            c: m.fixed_view::<3, 3>(3, 3).into_owned(),
         }
     }
 }
@@ -60,6 +60,135 @@ impl<T: Lane> Workspace<T> {
             moment: vec![[Vector3::zeros(); 4]; n],
             composite: vec![Composite { a: Matrix3::zeros(), b: Matrix3::zeros(), c: Matrix3::zeros() }; n],
         }
+    }
+}
+
+/// The constants the kernel reads that domain randomisation changes (docs/model.md §7, packs of
+/// lanes): link masses and inertias, drag and added-mass coefficients, friction levels, the
+/// current. A [`Model`] gives them as constants for every lane; [`LaneModels`] gives each lane
+/// its own model's, so that envs whose models differ only in these step as one pack. Everything
+/// else (the structure) is read from [`Varying::model`].
+pub trait Varying<T: Lane> {
+    /// The model the structure is read from.
+    fn model(&self) -> &Model;
+    /// m_i (kg).
+    fn mass(&self, i: usize) -> T;
+    /// I_O of link i (kg·m²).
+    fn inertia_origin(&self, i: usize) -> Matrix3<T>;
+    /// The rigid-body spatial inertia of link i about its origin.
+    fn rigid_inertia(&self, i: usize) -> Matrix6<T>;
+    /// The added-mass spatial inertia Λ of link i.
+    fn added_mass_inertia(&self, i: usize) -> Matrix6<T>;
+    /// ½ ρ_w C_D D w_k of a strip of link i with weight `wk` (docs/model.md §6).
+    fn drag_weight(&self, i: usize, wk: f64) -> T;
+    /// The water current in the base frame (m/s).
+    fn current(&self) -> Vector3<T>;
+    /// Friction levels [f_c0, f_c1, f_v0, f_v1] of joint i, eqs. (15)–(16).
+    fn friction_levels(&self, i: usize) -> [T; 4];
+}
+
+/// ½ ρ_w C_D D w_k (the same operations for a model and for each lane; 0 for a link without a
+/// cylinder, which has no strips).
+#[inline(always)]
+fn drag_weight_of(model: &Model, i: usize, wk: f64) -> f64 {
+    model.links[i].cylinder.as_ref().map_or(0.0, |cyl| 0.5 * model.water_density * cyl.drag_coefficient * cyl.diameter * wk)
+}
+
+impl<T: Lane> Varying<T> for Model {
+    #[inline(always)]
+    fn model(&self) -> &Model {
+        self
+    }
+    #[inline(always)]
+    fn mass(&self, i: usize) -> T {
+        c(self.links[i].mass)
+    }
+    #[inline(always)]
+    fn inertia_origin(&self, i: usize) -> Matrix3<T> {
+        c33(&self.inertia_origin[i])
+    }
+    #[inline(always)]
+    fn rigid_inertia(&self, i: usize) -> Matrix6<T> {
+        c66(&self.rigid_inertia[i])
+    }
+    #[inline(always)]
+    fn added_mass_inertia(&self, i: usize) -> Matrix6<T> {
+        c66(&self.added_mass_inertia[i])
+    }
+    #[inline(always)]
+    fn drag_weight(&self, i: usize, wk: f64) -> T {
+        c(drag_weight_of(self, i, wk))
+    }
+    #[inline(always)]
+    fn current(&self) -> Vector3<T> {
+        c3(&self.current)
+    }
+    #[inline(always)]
+    fn friction_levels(&self, i: usize) -> [T; 4] {
+        let f = &self.joints[i].friction;
+        [c(f.coulomb[0]), c(f.coulomb[1]), c(f.viscous[0]), c(f.viscous[1])]
+    }
+}
+
+/// The models of the four lanes of a pack, which differ at most in the constants of
+/// [`Varying`] ([`Model::pack_compatible`]); the structure is lane 0's.
+#[derive(Clone, Copy)]
+pub struct LaneModels<'a>(pub [&'a Model; LANES]);
+
+impl LaneModels<'_> {
+    #[inline(always)]
+    fn lanes(&self, f: impl Fn(&Model) -> f64) -> F64x4 {
+        simba::simd::AutoSimd(self.0.map(f))
+    }
+}
+
+impl Varying<F64x4> for LaneModels<'_> {
+    #[inline(always)]
+    fn model(&self) -> &Model {
+        self.0[0]
+    }
+    #[inline(always)]
+    fn mass(&self, i: usize) -> F64x4 {
+        self.lanes(|m| m.links[i].mass)
+    }
+    #[inline(always)]
+    fn inertia_origin(&self, i: usize) -> Matrix3<F64x4> {
+        let io = self.0.map(|m| &m.inertia_origin[i]);
+        Matrix3::from_fn(|r, k| simba::simd::AutoSimd(io.map(|x| x[(r, k)])))
+    }
+    /// [[m𝟙, −m[c]×], [m[c]×, I_O]] by the products `Model` forms it with (the COM is shared).
+    #[inline(always)]
+    fn rigid_inertia(&self, i: usize) -> Matrix6<F64x4> {
+        let m = self.mass(i);
+        let mc = c33::<F64x4>(&skew(&self.0[0].links[i].com)) * m;
+        let mut s = Matrix6::zeros();
+        s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * m));
+        s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
+        s.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
+        s.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.inertia_origin(i));
+        s
+    }
+    /// C_A × Λ(C_A = 1), entry by entry, as `Model` forms it (the geometry is shared).
+    #[inline(always)]
+    fn added_mass_inertia(&self, i: usize) -> Matrix6<F64x4> {
+        let ca = self.lanes(|m| m.links[i].cylinder.as_ref().map_or(0.0, |c| c.added_mass_coefficient));
+        c66::<F64x4>(&self.0[0].unit_added_mass_inertia[i]) * ca
+    }
+    #[inline(always)]
+    fn drag_weight(&self, i: usize, wk: f64) -> F64x4 {
+        self.lanes(|m| drag_weight_of(m, i, wk))
+    }
+    #[inline(always)]
+    fn current(&self) -> Vector3<F64x4> {
+        Vector3::from_fn(|r, _| self.lanes(|m| m.current[r]))
+    }
+    #[inline(always)]
+    fn friction_levels(&self, i: usize) -> [F64x4; 4] {
+        let f = |k: usize| self.lanes(|m| {
+            let f = &m.joints[i].friction;
+            [f.coulomb[0], f.coulomb[1], f.viscous[0], f.viscous[1]][k]
+        });
+        [f(0), f(1), f(2), f(3)]
     }
 }
 
@@ -144,8 +273,8 @@ pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
 /// `pass.separate`, `parts` receives [rigid body, buoyancy, drag, added mass, rotor, friction]
 /// per joint (they sum to `tau`). q, v, a, tau: length dof; sizes are the caller's duty.
 #[allow(clippy::too_many_arguments)]
-pub fn rnea_into<T: Lane>(
-    model: &Model,
+pub fn rnea_into<T: Lane, V: Varying<T> + ?Sized>(
+    pv: &V,
     ws: &mut Workspace<T>,
     q: &[T],
     v: &[T],
@@ -155,14 +284,14 @@ pub fn rnea_into<T: Lane>(
     tau: &mut [T],
     parts: Option<&mut [[T; 6]]>,
 ) {
-    rnea_body(model, ws, q, v, a, temperature, pass, tau, parts)
+    rnea_body(pv, ws, q, v, a, temperature, pass, tau, parts)
 }
 
 /// [`rnea_into`], always inlined (into the step of a pack compiled for wider registers).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn rnea_body<T: Lane>(
-    model: &Model,
+pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
+    pv: &V,
     ws: &mut Workspace<T>,
     q: &[T],
     v: &[T],
@@ -172,6 +301,7 @@ pub(crate) fn rnea_body<T: Lane>(
     tau: &mut [T],
     mut parts: Option<&mut [[T; 6]]>,
 ) {
+    let model = pv.model();
     let n = model.dof();
     let eff = pass.effects;
     let slot = |e: usize| if pass.separate { e } else { RIGID };
@@ -181,7 +311,7 @@ pub(crate) fn rnea_body<T: Lane>(
     // and current are carried into each link frame alongside.
     let z3 = Vector3::<T>::zeros();
     let (mut w_p, mut v_p, mut al_p, mut a_p) = (z3, z3, z3, z3);
-    let (mut g_local, mut vc) = (c3::<T>(&model.gravity), c3::<T>(&model.current));
+    let (mut g_local, mut vc) = (c3::<T>(&model.gravity), pv.current());
     for i in 0..n {
         let j = &model.joints[i];
         // ^{i−1}R_iᵀ x as Rᵀx (tr_mul: the same sums as transpose() * x, bit for bit, without
@@ -200,9 +330,9 @@ pub(crate) fn rnea_body<T: Lane>(
         (w_p, v_p, al_p, a_p) = (w, vel, al, acc);
         // Loads the joints must supply for link i, eqs. (5)–(8), (18)–(24).
         let l = &model.links[i];
-        let io = c33::<T>(&model.inertia_origin[i]);
+        let io = pv.inertia_origin(i);
         let com = c3::<T>(&l.com);
-        let mass: T = c(l.mass);
+        let mass: T = pv.mass(i);
         let mut f = [z3; 4];
         let mut m = [z3; 4];
         // Rigid body about the frame origin, eqs. (7)–(8) moved from the COM to the origin.
@@ -225,7 +355,6 @@ pub(crate) fn rnea_body<T: Lane>(
                 // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
                 // Along the axis (r_k = p₀ + s_k u) the strip velocity is affine, v_k = b + s_k d, so
                 // P v_k = P b + s_k P d, and the moment Σ r_k × f_k = p₀ × Σ f_k + u × Σ s_k f_k.
-                let k = 0.5 * model.water_density * cyl.drag_coefficient * cyl.diameter;
                 let cax = c3::<T>(&cyl.axis);
                 let p0 = c3::<T>(&cyl.start);
                 let b = vel + w.cross(&p0) - vc;
@@ -240,7 +369,7 @@ pub(crate) fn rnea_body<T: Lane>(
                     // (lane by lane: the sums of a lane at rest are kept as they were).
                     let moving = speed.simd_gt(T::zero());
                     if moving.any() {
-                        let fk = u * (c::<T>(k * wk) * speed);
+                        let fk = u * (pv.drag_weight(i, wk) * speed);
                         fsum = keep_where(moving, fsum + fk, fsum);
                         ssum = keep_where(moving, ssum + fk * s, ssum);
                     }
@@ -250,7 +379,7 @@ pub(crate) fn rnea_body<T: Lane>(
             }
             if eff.added_mass {
                 // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), docs/model.md §6.
-                let lam = c66::<T>(&model.added_mass_inertia[i]);
+                let lam = pv.added_mass_inertia(i);
                 let vr = vel - vc;
                 let nu = Vector6::new(vr.x, vr.y, vr.z, w.x, w.y, w.z);
                 let dv = acc - w.cross(&vr);
@@ -283,7 +412,7 @@ pub(crate) fn rnea_body<T: Lane>(
         let axis = c3::<T>(&j.axis);
         // Rotor inertia diag(I_motor) q̈, eqs. (13), (33); friction, eq. (14).
         let rotor = c::<T>(j.armature) * a[i];
-        let fric = if eff.friction { j.friction.torque_t(v[i], temperature) } else { T::zero() };
+        let fric = if eff.friction { j.friction.torque_with(pv.friction_levels(i), v[i], temperature) } else { T::zero() };
         let tq = |e: usize| axis.dot(&ws.moment[i][e]);
         if pass.separate {
             let (rb, bu, dr, ad) = (tq(RIGID), tq(BUOY), tq(DRAG), tq(ADDED));
@@ -329,19 +458,20 @@ fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, r: &Matrix3<T>, p: &Vect
 
 /// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
 /// matrix M_RB(q) + M_A(q) + diag(I_motor) (kg·m²) into `mass`, column-major dof × dof.
-pub fn crba_into<T: Lane>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
-    crba_body(model, ws, mass)
+pub fn crba_into<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>, mass: &mut [T]) {
+    crba_body(pv, ws, mass)
 }
 
 /// [`crba_into`], always inlined (into the step of a pack compiled for wider registers).
 #[inline(always)]
-pub(crate) fn crba_body<T: Lane>(model: &Model, ws: &mut Workspace<T>, mass: &mut [T]) {
+pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>, mass: &mut [T]) {
+    let model = pv.model();
     let n = model.dof();
     for i in 0..n {
-        let mut ci = Composite::of(&model.rigid_inertia[i]);
+        let mut ci = Composite::of(&pv.rigid_inertia(i));
         if model.effects.added_mass {
             // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
-            let lam = Composite::<T>::of(&model.added_mass_inertia[i]);
+            let lam = Composite::of(&pv.added_mass_inertia(i));
             ci.a += lam.a;
             ci.b += lam.b;
             ci.c += lam.c;
@@ -526,15 +656,15 @@ pub fn semi_implicit_lanes<T: Lane, const N: usize>(
     kelvin: T,
     out: &mut StepOut<T, N>,
 ) -> T::SimdBool {
-    semi_implicit_body::<T, N, false>(model, ws, q, qd, u, kelvin, out)
+    semi_implicit_body::<T, N, false, Model>(model, ws, q, qd, u, kelvin, out)
 }
 
 /// [`semi_implicit_lanes`] with the passes called (`FLAT = false`) or inlined into one body
 /// (`FLAT = true`: for a caller compiled with `#[target_feature]`, so that the whole step uses
 /// its registers). The same operations either way.
 #[inline(always)]
-pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool>(
-    model: &Model,
+pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool, V: Varying<T> + ?Sized>(
+    pv: &V,
     ws: &mut Workspace<T>,
     q: &SVector<T, N>,
     qd: &SVector<T, N>,
@@ -542,23 +672,24 @@ pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool>(
     kelvin: T,
     out: &mut StepOut<T, N>,
 ) -> T::SimdBool {
+    let model = pv.model();
     let h: T = c(model.dt);
     let no_friction = Effects { friction: false, ..model.effects };
     let zeros = SVector::<T, N>::zeros();
     // n(q, q̇): Coriolis, net weight, drag, added-mass velocity terms (friction apart).
     let pass = Pass { effects: no_friction, gravity: true, separate: false };
     if FLAT {
-        rnea_body(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
-        crba_body(model, ws, out.mass.as_mut_slice());
+        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        crba_body(pv, ws, out.mass.as_mut_slice());
     } else {
-        rnea_into(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
-        crba_into(model, ws, out.mass.as_mut_slice());
+        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        crba_into(pv, ws, out.mass.as_mut_slice());
     }
     let mut slope = SVector::<T, N>::zeros();
     let mut rhs = SVector::<T, N>::zeros();
     for i in 0..N {
         let (tf, s) = if model.effects.friction {
-            model.joints[i].friction.torque_and_slope_t(qd[i], kelvin)
+            model.joints[i].friction.torque_and_slope_with(pv.friction_levels(i), qd[i], kelvin)
         } else {
             (T::zero(), T::zero())
         };

@@ -117,6 +117,8 @@ pub struct Model {
     pub(crate) axial_strips: Vec<Vec<(f64, f64)>>,
     /// Per link: added-mass spatial inertia Λ (6×6, (linear, angular), about the origin).
     pub(crate) added_mass_inertia: Vec<nalgebra::Matrix6<f64>>,
+    /// Per link: Λ for C_A = 1 (Λ = C_A × this, entry by entry).
+    pub(crate) unit_added_mass_inertia: Vec<nalgebra::Matrix6<f64>>,
     /// Per link: rotational inertia about the origin I_O (3×3), precomputed.
     pub(crate) inertia_origin: Vec<Matrix3<f64>>,
     /// Per link: rigid-body spatial inertia (6×6, (linear, angular), about the origin).
@@ -229,6 +231,7 @@ impl Model {
             strips: vec![],
             axial_strips: vec![],
             added_mass_inertia: vec![],
+            unit_added_mass_inertia: vec![],
             inertia_origin: vec![],
             rigid_inertia: vec![],
         };
@@ -263,12 +266,21 @@ impl Model {
             .iter()
             .map(|l| l.cylinder.as_ref().map(|c| c.axial_strips(self.gauss_points)).unwrap_or_default())
             .collect();
-        self.added_mass_inertia = self
+        self.unit_added_mass_inertia = self
             .links
             .iter()
             .zip(&self.strips)
             .map(|(l, s)| match &l.cylinder {
-                Some(c) => c.added_mass_inertia(s, self.water_density),
+                Some(c) => c.unit_added_mass_inertia(s, self.water_density),
+                None => nalgebra::Matrix6::zeros(),
+            })
+            .collect();
+        self.added_mass_inertia = self
+            .links
+            .iter()
+            .zip(&self.unit_added_mass_inertia)
+            .map(|(l, u)| match &l.cylinder {
+                Some(c) => u * c.added_mass_coefficient,
                 None => nalgebra::Matrix6::zeros(),
             })
             .collect();
@@ -338,6 +350,34 @@ impl Model {
         }
         m.precompute();
         Ok(m)
+    }
+
+    /// Whether `self` differs from `other` at most in the constants domain randomisation draws
+    /// ([`Model::scaled`], [`Model::with_current`]): link masses and inertias, drag and
+    /// added-mass coefficients, friction levels (Coulomb and viscous), the current, and what is
+    /// computed from them. Such models can step as the lanes of one pack, each lane reading those
+    /// constants from its own model (docs/model.md §7, packs of lanes).
+    pub fn pack_compatible(&self, other: &Model) -> bool {
+        if self.dof() != other.dof() || self.links.len() != other.links.len() {
+            return false;
+        }
+        let mut o = other.clone();
+        for (lo, ls) in o.links.iter_mut().zip(&self.links) {
+            lo.mass = ls.mass;
+            lo.inertia_com = ls.inertia_com;
+            if let (Some(co), Some(cs)) = (lo.cylinder.as_mut(), ls.cylinder.as_ref()) {
+                co.drag_coefficient = cs.drag_coefficient;
+                co.added_mass_coefficient = cs.added_mass_coefficient;
+            }
+        }
+        for (jo, js) in o.joints.iter_mut().zip(&self.joints) {
+            jo.friction.coulomb = js.friction.coulomb;
+            jo.friction.viscous = js.friction.viscous;
+        }
+        o.current = self.current;
+        o.name.clone_from(&self.name);
+        o.precompute();
+        o == *self
     }
 
     /// Torque limits τ_max (N·m).

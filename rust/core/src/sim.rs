@@ -8,7 +8,7 @@
 use crate::disturbance::{Disturbance, DisturbanceState, TemperatureSchedule};
 use crate::dynamics::{rnea_pass, Breakdown, Data};
 use crate::error::{check_vec, Error, Result};
-use crate::kernel::{self, Pass, StepOut, Workspace};
+use crate::kernel::{self, LaneModels, Pass, StepOut, Varying, Workspace};
 use crate::model::{Effects, Model, MAX_DOF};
 use crate::scalar::{F64x4, LANES};
 use simba::simd::AutoSimd;
@@ -90,6 +90,8 @@ pub struct Simulator {
     pub integrator: Integrator,
     /// The last step's record.
     pub last: StepRecord,
+    /// (the model checked, the nominal model) of [`Simulator::set_pack_family`].
+    family: Option<(Arc<Model>, Arc<Model>)>,
 }
 
 impl Simulator {
@@ -125,7 +127,31 @@ impl Simulator {
                 qd_prev: z(),
                 ..Default::default()
             },
+            family: None,
         }
+    }
+
+    /// Declare the simulator's model a variant of `nominal` that differs from it only in the
+    /// constants domain randomisation draws ([`Model::pack_compatible`]), so that
+    /// [`Simulator::step_pack`] packs it with other variants of the same `nominal`. Returns
+    /// whether it is one (if not, it steps on its own, as before). Holds until the model is
+    /// replaced: a simulator whose `model` is no longer the one checked is not packed this way.
+    pub fn set_pack_family(&mut self, nominal: &Arc<Model>) -> bool {
+        let ok = self.model.pack_compatible(nominal);
+        self.family = ok.then(|| (self.model.clone(), nominal.clone()));
+        ok
+    }
+
+    /// Whether these simulators step as the lanes of one pack in [`Simulator::step_pack`]: they
+    /// integrate semi-implicitly and share one model, or their models are variants of one
+    /// nominal model ([`Simulator::set_pack_family`]). (Packs also need the SIMD mode on.)
+    pub fn can_pack<'a>(sims: impl Iterator<Item = &'a Simulator> + Clone) -> bool {
+        sims.clone().all(|s| s.integrator == Integrator::SemiImplicitEuler) && pack_kind(sims).is_some_and(|(same, variants)| same || variants)
+    }
+
+    /// The nominal model of [`Simulator::set_pack_family`], if it still holds.
+    fn pack_nominal(&self) -> Option<&Arc<Model>> {
+        self.family.as_ref().filter(|(m, _)| Arc::ptr_eq(m, &self.model)).map(|(_, n)| n)
     }
 
     /// Set the disturbance (checked against the model's dof).
@@ -199,9 +225,9 @@ impl Simulator {
         let Some(first) = lanes.iter().position(|l| l.is_some()) else { return };
         let model = lanes[first].as_ref().unwrap().0.model.clone();
         let count = lanes.iter().filter(|l| l.is_some()).count();
-        let packable = count > 1
-            && pack_mode() != PackMode::Off
-            && lanes.iter().flatten().all(|(s, _)| Arc::ptr_eq(&s.model, &model) && s.integrator == Integrator::SemiImplicitEuler);
+        let sims: [Option<&Simulator>; LANES] = std::array::from_fn(|l| lanes[l].as_ref().map(|(s, _)| &**s));
+        let same = pack_kind(sims.iter().flatten().copied()).is_some_and(|(same, _)| same);
+        let packable = count > 1 && pack_mode() != PackMode::Off && Simulator::can_pack(sims.iter().flatten().copied());
         if !packable {
             for (l, r) in lanes.iter_mut().zip(results.iter_mut()) {
                 if let Some((s, t)) = l {
@@ -226,7 +252,7 @@ impl Simulator {
             }
         }
         let Some(first) = live.iter().position(|&x| x) else { return };
-        let failed = crate::with_dof!(model.dof(), N => lanes_n::<N>(&model, lanes, &live, first, &kelvin));
+        let failed = crate::with_dof!(model.dof(), N => lanes_n::<N>(&model, !same, lanes, &live, first, &kelvin));
         for (l, lane) in lanes.iter_mut().enumerate() {
             if let (true, Some((s, _))) = (live[l], lane) {
                 results[l] = if failed[l] { Err(Error::NotPositiveDefinite { what: "mass matrix".into() }) } else { s.end_step() };
@@ -364,6 +390,15 @@ impl Simulator {
     }
 }
 
+/// (one shared model, variants of one nominal model) of a non-empty group of simulators.
+fn pack_kind<'a>(mut sims: impl Iterator<Item = &'a Simulator> + Clone) -> Option<(bool, bool)> {
+    let first = sims.clone().next()?;
+    let same = sims.clone().all(|s| Arc::ptr_eq(&s.model, &first.model));
+    let variants = !same
+        && first.pack_nominal().is_some_and(|nom| sims.all(|s| s.pack_nominal().is_some_and(|n| Arc::ptr_eq(n, nom))));
+    Some((same, variants))
+}
+
 thread_local! {
     /// The pack workspaces of this thread, one per dof, for [`Simulator::step_pack`]: allocated
     /// on first use (or by [`prepare_pack_workspace`]) and kept, so a step allocates nothing.
@@ -386,6 +421,7 @@ pub fn prepare_pack_workspace(model: &Model) {
 /// definite. Writes what [`Simulator::semi_implicit_n`] writes, lane by lane.
 fn lanes_n<const N: usize>(
     model: &Model,
+    variants: bool,
     lanes: &mut [Option<(&mut Simulator, &[f64])>; LANES],
     live: &[bool; LANES],
     first: usize,
@@ -406,7 +442,12 @@ fn lanes_n<const N: usize>(
     let k = AutoSimd(src.map(|l| kelvin[l]));
     // SAFETY: every field of StepOut is f64 lanes, for which all-zero bits are 0.0.
     let mut out: StepOut<F64x4, N> = unsafe { std::mem::MaybeUninit::zeroed().assume_init() };
-    let failed = with_pack_workspace(model, |ws| semi_implicit_pack::<N>(model, ws, &q, &qd, &u, k, &mut out));
+    let failed = if variants {
+        let models = LaneModels(sims.map(|s| &*s.model));
+        with_pack_workspace(model, |ws| semi_implicit_pack::<N, _>(&models, ws, &q, &qd, &u, k, &mut out))
+    } else {
+        with_pack_workspace(model, |ws| semi_implicit_pack::<N, _>(model, ws, &q, &qd, &u, k, &mut out))
+    };
     let mut bad = [false; LANES];
     for (l, lane) in lanes.iter_mut().enumerate() {
         let (true, Some((sim, _))) = (live[l], lane) else { continue };
@@ -480,8 +521,8 @@ fn avx2_available() -> bool {
 
 /// The pack step ([`kernel::semi_implicit_lanes`]), in the AVX2 build in [`PackMode::Avx2`].
 #[inline]
-fn semi_implicit_pack<const N: usize>(
-    model: &Model,
+fn semi_implicit_pack<const N: usize, V: Varying<F64x4>>(
+    model: &V,
     ws: &mut Workspace<F64x4>,
     q: &SVector<F64x4, N>,
     qd: &SVector<F64x4, N>,
@@ -492,17 +533,17 @@ fn semi_implicit_pack<const N: usize>(
     #[cfg(target_arch = "x86_64")]
     if pack_mode() == PackMode::Avx2 {
         // SAFETY: AVX2 is present (checked at run time).
-        return unsafe { semi_implicit_avx2::<N>(model, ws, q, qd, u, k, out) };
+        return unsafe { semi_implicit_avx2::<N, V>(model, ws, q, qd, u, k, out) };
     }
-    kernel::semi_implicit_lanes(model, ws, q, qd, u, k, out)
+    kernel::semi_implicit_body::<F64x4, N, false, V>(model, ws, q, qd, u, k, out)
 }
 
 /// The pack step compiled for AVX2 (four f64 lanes per register): the whole step inlined into
 /// this function, so that it all takes the target feature.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn semi_implicit_avx2<const N: usize>(
-    model: &Model,
+unsafe fn semi_implicit_avx2<const N: usize, V: Varying<F64x4>>(
+    model: &V,
     ws: &mut Workspace<F64x4>,
     q: &SVector<F64x4, N>,
     qd: &SVector<F64x4, N>,
@@ -510,7 +551,7 @@ unsafe fn semi_implicit_avx2<const N: usize>(
     k: F64x4,
     out: &mut StepOut<F64x4, N>,
 ) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
-    kernel::semi_implicit_body::<F64x4, N, true>(model, ws, q, qd, u, k, out)
+    kernel::semi_implicit_body::<F64x4, N, true, V>(model, ws, q, qd, u, k, out)
 }
 
 /// The scalar step ([`kernel::semi_implicit`]), in the AVX2 build in [`PackMode::Avx2`]: the
@@ -547,5 +588,5 @@ unsafe fn semi_implicit_one_avx2<const N: usize>(
     k: f64,
     out: &mut StepOut<f64, N>,
 ) -> bool {
-    kernel::semi_implicit_body::<f64, N, true>(model, ws, q, qd, u, k, out)
+    kernel::semi_implicit_body::<f64, N, true, Model>(model, ws, q, qd, u, k, out)
 }

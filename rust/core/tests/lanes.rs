@@ -169,3 +169,75 @@ fn refused_input_and_mixed_models_fall_back_exactly() {
     c1.step(&tau).unwrap();
     assert!(bits(&a) == bits(&a1) && bits(&c) == bits(&c1));
 }
+
+/// Domain-randomised variants of one nominal model (mass, friction, drag, added mass, current
+/// drawn per lane, as the envs draw them per episode) step as one pack, each lane reading its
+/// own model's constants, and equal each simulator stepped alone bit for bit.
+#[test]
+fn randomised_variants_of_one_model_pack_and_equal_the_scalar_step() {
+    use uwarm_core::sim::{set_pack_mode, PackMode};
+    let nominal = Arc::new(paper_model());
+    let variant = |l: usize| {
+        let f = |i: usize| 0.7 + 0.1 * ((l * 7 + i * 3) % 6) as f64;
+        let m = nominal.scaled(&(0..6).map(f).collect::<Vec<_>>(), &(0..6).map(|i| 1.6 - 0.5 * f(i)).collect::<Vec<_>>(), 0.8 + 0.15 * l as f64, 1.2 - 0.1 * l as f64).unwrap();
+        Arc::new(m.with_current(nalgebra::Vector3::new(0.1 * l as f64, -0.05, 0.02 * l as f64)))
+    };
+    let make = |l: usize, family: bool| {
+        let mut s = Simulator::new(variant(l));
+        s.set_disturbance(Disturbance::paper()).unwrap();
+        s.set_temperature(TemperatureSchedule::Linear { start: 15.0, end: 35.0, duration: 0.5 }).unwrap();
+        s.reset(40 + l as u64, &(0..6).map(|i| 0.1 * (i as f64 + 1.0) * (l as f64 - 1.5)).collect::<Vec<_>>(), &[0.2 * l as f64; 6]).unwrap();
+        if family {
+            assert!(s.set_pack_family(&nominal), "a scaled variant is pack-compatible");
+        }
+        s
+    };
+    for mode in [PackMode::Lanes, PackMode::Avx2] {
+        set_pack_mode(mode);
+        for k in 2..=4 {
+            let mut alone: Vec<Simulator> = (0..k).map(|l| make(l, false)).collect();
+            let mut packed: Vec<Simulator> = (0..k).map(|l| make(l, true)).collect();
+            assert!(Simulator::can_pack(packed.iter()), "variants of one nominal model pack");
+            assert!(!Simulator::can_pack(alone.iter()), "different models without a family do not");
+            for step in 0..400 {
+                let taus: Vec<Vec<f64>> = (0..k).map(|l| torque(l, step, 6, false)).collect();
+                let want: Vec<String> = alone.iter_mut().zip(&taus).map(|(s, t)| kind(&s.step(t).map(|_| ()))).collect();
+                let mut refs: Vec<&mut Simulator> = packed.iter_mut().collect();
+                let trefs: Vec<&[f64]> = taus.iter().map(|t| t.as_slice()).collect();
+                let mut got: Vec<Result<()>> = (0..k).map(|_| Ok(())).collect();
+                Simulator::step_lanes(&mut refs, &trefs, &mut got);
+                for l in 0..k {
+                    assert_eq!(kind(&got[l]), want[l], "step {step}, lane {l} of {k}");
+                    assert!(bits(&packed[l]) == bits(&alone[l]), "step {step}, lane {l} of {k}: state differs");
+                }
+            }
+        }
+    }
+    set_pack_mode(PackMode::Avx2);
+}
+
+/// A model that differs in more than the randomised constants is not pack-compatible, and a
+/// simulator whose model was replaced after `set_pack_family` no longer packs as a variant.
+#[test]
+fn structural_differences_and_replaced_models_do_not_pack_as_variants() {
+    let nominal = Arc::new(paper_model());
+    let scaled = nominal.scaled(&[1.1; 6], &[0.9; 6], 1.2, 0.8).unwrap();
+    assert!(scaled.pack_compatible(&nominal) && nominal.pack_compatible(&scaled));
+    let mut armature = scaled.clone();
+    armature.joints[2].armature *= 1.5;
+    let mut density = scaled.clone();
+    density.links[1].density *= 1.1;
+    let mut exponent = scaled.clone();
+    exponent.joints[0].friction.exponent[0] += 0.1;
+    for (what, m) in [("armature", armature), ("density", density), ("exponent", exponent), ("dt", scaled.with_dt(2e-3).unwrap())] {
+        assert!(!m.pack_compatible(&nominal), "{what}: a structural difference must not pack");
+        let mut s = Simulator::new(Arc::new(m));
+        assert!(!s.set_pack_family(&nominal), "{what}");
+    }
+    let mut a = Simulator::new(Arc::new(scaled.clone()));
+    let mut b = Simulator::new(Arc::new(scaled));
+    assert!(a.set_pack_family(&nominal) && b.set_pack_family(&nominal));
+    assert!(Simulator::can_pack([&a, &b].into_iter()));
+    b.model = Arc::new(paper_model().with_effects(Effects { drag: false, ..Effects::default() }));
+    assert!(!Simulator::can_pack([&a, &b].into_iter()), "a replaced model is no longer a checked variant");
+}
