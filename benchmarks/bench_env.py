@@ -55,26 +55,7 @@ def single_steps_per_s(env_id: str, steps: int, repeats: int) -> float:
 
 def vector_steps_per_s(venv, steps: int, repeats: int, cpu: list | None = None) -> float:
     """Best env-steps/s; appends the process CPU time per env-step of the best run to ``cpu``."""
-    shape = venv.action_space.shape
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps,) + shape).astype(np.float32)
-    venv.reset(seed=0)
-    runs = []
-
-    def run() -> float:
-        venv.reset(seed=0)
-        step = venv.step
-        c = time.process_time()
-        t = time.perf_counter()
-        for a in actions:
-            step(a)
-        wall = time.perf_counter() - t
-        runs.append((wall, time.process_time() - c))
-        return wall
-
-    best = _best(run, repeats)
-    if cpu is not None:
-        cpu.append(min(runs)[1] / (steps * shape[0]))
-    return steps * shape[0] / best
+    return interleaved_steps_per_s([venv], steps, repeats, [] if cpu is None else cpu)[0]
 
 
 def interleaved_steps_per_s(venvs: list, steps: int, repeats: int, cpu: list) -> list[float]:

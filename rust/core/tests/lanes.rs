@@ -58,6 +58,13 @@ fn lanes_equal_alone(model: Arc<Model>, k: usize, steps: usize, diverge_lane: Op
     };
     let mut alone: Vec<Simulator> = (0..k).map(make).collect();
     let mut packed: Vec<Simulator> = (0..k).map(make).collect();
+    packed_equal_alone(&mut alone, &mut packed, steps, diverge_lane)
+}
+
+/// Step `alone` one by one and `packed` as one pack for `steps` steps under the same torques;
+/// compare results and states after every step; the number of errors.
+fn packed_equal_alone(alone: &mut [Simulator], packed: &mut [Simulator], steps: usize, diverge_lane: Option<usize>) -> usize {
+    let (k, n) = (alone.len(), alone[0].model.dof());
     let mut errors = 0;
     for step in 0..steps {
         let taus: Vec<Vec<f64>> = (0..k).map(|l| torque(l, step, n, Some(l) == diverge_lane)).collect();
@@ -199,18 +206,7 @@ fn randomised_variants_of_one_model_pack_and_equal_the_scalar_step() {
             let mut packed: Vec<Simulator> = (0..k).map(|l| make(l, true)).collect();
             assert!(Simulator::can_pack(packed.iter()), "variants of one nominal model pack");
             assert!(!Simulator::can_pack(alone.iter()), "different models without a family do not");
-            for step in 0..400 {
-                let taus: Vec<Vec<f64>> = (0..k).map(|l| torque(l, step, 6, false)).collect();
-                let want: Vec<String> = alone.iter_mut().zip(&taus).map(|(s, t)| kind(&s.step(t).map(|_| ()))).collect();
-                let mut refs: Vec<&mut Simulator> = packed.iter_mut().collect();
-                let trefs: Vec<&[f64]> = taus.iter().map(|t| t.as_slice()).collect();
-                let mut got: Vec<Result<()>> = (0..k).map(|_| Ok(())).collect();
-                Simulator::step_lanes(&mut refs, &trefs, &mut got);
-                for l in 0..k {
-                    assert_eq!(kind(&got[l]), want[l], "step {step}, lane {l} of {k}");
-                    assert!(bits(&packed[l]) == bits(&alone[l]), "step {step}, lane {l} of {k}: state differs");
-                }
-            }
+            packed_equal_alone(&mut alone, &mut packed, 400, None);
         }
     }
     set_pack_mode(PackMode::Avx2);
