@@ -225,9 +225,10 @@ impl Simulator {
         let Some(first) = lanes.iter().position(|l| l.is_some()) else { return };
         let model = lanes[first].as_ref().unwrap().0.model.clone();
         let count = lanes.iter().filter(|l| l.is_some()).count();
-        let sims: [Option<&Simulator>; LANES] = std::array::from_fn(|l| lanes[l].as_ref().map(|(s, _)| &**s));
-        let same = pack_kind(sims.iter().flatten().copied()).is_some_and(|(same, _)| same);
-        let packable = count > 1 && pack_mode() != PackMode::Off && Simulator::can_pack(sims.iter().flatten().copied());
+        let sims = lanes.iter().flatten().map(|(s, _)| &**s);
+        let semi_implicit = sims.clone().all(|s| s.integrator == Integrator::SemiImplicitEuler);
+        let (same, variants) = pack_kind(sims).unwrap_or((false, false));
+        let packable = count > 1 && pack_mode() != PackMode::Off && semi_implicit && (same || variants);
         if !packable {
             for (l, r) in lanes.iter_mut().zip(results.iter_mut()) {
                 if let Some((s, t)) = l {
