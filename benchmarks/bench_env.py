@@ -7,7 +7,7 @@ Pre-generated actions for every env; best of ``--repeats`` timings.
   a ``SyncVectorEnv`` of 8 Reacher-v5 (target ≥ 50×);
 - the CPU time per env-step of the batch split into physics, observation/reward, the opt-in
   hydrodynamic info and the Python boundary (:func:`cpu_split`); the load average before;
-- the batch with domain randomisation of every kind (packs and one env at a time);
+- the batch with domain randomisation of every kind (packs and one env at a time, alternating, as the shared-model pair);
 - thread scaling of the batch from 1 to 2 threads, their timings alternating (target ≥ 1.8×).
 
 Usage: ``python benchmarks/bench_env.py [--steps 20000] [--out benchmarks/results]``. Prints a
@@ -58,14 +58,17 @@ def vector_steps_per_s(venv, steps: int, repeats: int, cpu: list | None = None) 
     return interleaved_steps_per_s([venv], steps, repeats, [] if cpu is None else cpu)[0]
 
 
-def interleaved_steps_per_s(venvs: list, steps: int, repeats: int, cpu: list) -> list[float]:
-    """Best env-steps/s of each vector env, their runs alternating; appends each one's process
+def interleaved_steps_per_s(venvs: list, steps: int, repeats: int, cpu: list, modes: list | None = None) -> list[float]:
+    """Best env-steps/s of each vector env, their runs alternating (with ``modes``, the SIMD mode
+    ``modes[k]`` set before each run of ``venvs[k]``, then restored); appends each one's process
     CPU time per env-step of its best run to ``cpu``."""
     shape = venvs[0].action_space.shape
     actions = np.random.default_rng(0).uniform(-1, 1, (steps,) + shape).astype(np.float32)
     runs: list[list[tuple[float, float]]] = [[] for _ in venvs]
+    before = underwater_arm.simd_mode()
     for _ in range(repeats):
         for k, venv in enumerate(venvs):
+            underwater_arm.simd_mode(modes[k] if modes else before)
             venv.reset(seed=0)
             step = venv.step
             c = time.process_time()
@@ -73,6 +76,7 @@ def interleaved_steps_per_s(venvs: list, steps: int, repeats: int, cpu: list) ->
             for a in actions:
                 step(a)
             runs[k].append((time.perf_counter() - t, time.process_time() - c))
+    underwater_arm.simd_mode(before)
     cpu.extend(min(rk)[1] / (steps * shape[0]) for rk in runs)
     return [steps * shape[0] / min(rk)[0] for rk in runs]
 
@@ -181,20 +185,16 @@ def main() -> None:
     r["batched_all_cores"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
     r["batched_all_cores_hydrodynamic_info"] = vector_steps_per_s(
         batch(args.num_envs, None, hydrodynamic_info=True), args.vector_steps, args.repeats)
-    # The same batch one env at a time (no SIMD lanes), for the A/B in the same run.
+    # The same batch one env at a time (no SIMD lanes), for the A/B in the same run, alternating.
     mode = underwater_arm.simd_mode()
-    underwater_arm.simd_mode("off")
-    r["batched_all_cores_simd_off"] = vector_steps_per_s(batch(args.num_envs, None), args.vector_steps, args.repeats)
-    underwater_arm.simd_mode(mode)
+    b = batch(args.num_envs, None)
+    _, r["batched_all_cores_simd_off"] = interleaved_steps_per_s([b, b], args.vector_steps, args.repeats, [], [mode, "off"])
     # Domain randomisation of every kind: each env's model is drawn per episode, and the packs
-    # read each lane's constants from its own model; the same one env at a time.
+    # read each lane's constants from its own model; against the same one env at a time.
     dr = {"mass": (0.8, 1.2), "friction": (0.8, 1.2), "drag": (0.7, 1.3), "added_mass": (0.8, 1.2), "current": 0.1}
-    r["batched_all_cores_domain_randomized"] = vector_steps_per_s(
-        batch(args.num_envs, None, domain_randomization=dr), args.vector_steps, args.repeats)
-    underwater_arm.simd_mode("off")
-    r["batched_all_cores_domain_randomized_simd_off"] = vector_steps_per_s(
-        batch(args.num_envs, None, domain_randomization=dr), args.vector_steps, args.repeats)
-    underwater_arm.simd_mode(mode)
+    b = batch(args.num_envs, None, domain_randomization=dr)
+    r["batched_all_cores_domain_randomized"], r["batched_all_cores_domain_randomized_simd_off"] = interleaved_steps_per_s(
+        [b, b], args.vector_steps, args.repeats, [], [mode, "off"])
     # 1 and 2 threads alternate, repeat by repeat (A/B interleaved: a slow phase of the virtual
     # machine then hits both, and neither is always measured first).
     cpu: list[float] = []
