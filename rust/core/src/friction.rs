@@ -88,6 +88,12 @@ impl Friction {
         f
     }
 
+    /// The levels [f_c0, f_c1, f_v0, f_v1] of eqs. (15)–(16) (what domain randomisation scales).
+    #[inline(always)]
+    pub fn levels(&self) -> [f64; 4] {
+        [self.coulomb[0], self.coulomb[1], self.viscous[0], self.viscous[1]]
+    }
+
     /// (f_c, f_v, δ) at temperature `k` (°C), eqs. (15)–(17).
     #[inline]
     pub fn coefficients(&self, k: f64) -> (f64, f64, f64) {
@@ -134,8 +140,7 @@ impl Friction {
     /// `linear_above`. The slope is clamped at 0 from below.
     #[inline(always)]
     pub fn torque_and_slope_t<T: Lane>(&self, qd: T, k: T) -> (T, T) {
-        let levels = [c(self.coulomb[0]), c(self.coulomb[1]), c(self.viscous[0]), c(self.viscous[1])];
-        self.torque_and_slope_with(levels, qd, k)
+        self.torque_and_slope_with(self.levels().map(c), qd, k)
     }
 
     /// [`Friction::torque_and_slope_t`] with the levels [f_c0, f_c1, f_v0, f_v1] given (per lane

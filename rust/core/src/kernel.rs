@@ -125,9 +125,22 @@ impl<T: Lane> Varying<T> for Model {
     }
     #[inline(always)]
     fn friction_levels(&self, i: usize) -> [T; 4] {
-        let f = &self.joints[i].friction;
-        [c(f.coulomb[0]), c(f.coulomb[1]), c(f.viscous[0]), c(f.viscous[1])]
+        self.joints[i].friction.levels().map(c)
     }
+}
+
+/// The rigid-body spatial inertia about the link origin, [[m𝟙, −m[c]×], [m[c]×, I_O]] ((f, n) =
+/// I (a, α) for a body at rest), for any scalar: [`Model`] precomputes it with this function, and
+/// [`LaneModels`] forms each lane's with it, so that the two agree bit for bit.
+#[inline(always)]
+pub(crate) fn rigid_spatial_inertia<T: Lane>(com: &Vector3<f64>, mass: T, io: &Matrix3<T>) -> Matrix6<T> {
+    let mc = c33::<T>(&skew(com)) * mass;
+    let mut s = Matrix6::zeros();
+    s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * mass));
+    s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
+    s.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
+    s.fixed_view_mut::<3, 3>(3, 3).copy_from(io);
+    s
 }
 
 /// The models of the four lanes of a pack, which differ at most in the constants of
@@ -156,17 +169,10 @@ impl Varying<F64x4> for LaneModels<'_> {
         let io = self.0.map(|m| &m.inertia_origin[i]);
         Matrix3::from_fn(|r, k| simba::simd::AutoSimd(io.map(|x| x[(r, k)])))
     }
-    /// [[m𝟙, −m[c]×], [m[c]×, I_O]] by the products `Model` forms it with (the COM is shared).
+    /// By [`rigid_spatial_inertia`], as `Model` forms it (the COM is shared).
     #[inline(always)]
     fn rigid_inertia(&self, i: usize) -> Matrix6<F64x4> {
-        let m = self.mass(i);
-        let mc = c33::<F64x4>(&skew(&self.0[0].links[i].com)) * m;
-        let mut s = Matrix6::zeros();
-        s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * m));
-        s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
-        s.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
-        s.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.inertia_origin(i));
-        s
+        rigid_spatial_inertia(&self.0[0].links[i].com, self.mass(i), &self.inertia_origin(i))
     }
     /// C_A × Λ(C_A = 1), entry by entry, as `Model` forms it (the geometry is shared).
     #[inline(always)]
@@ -184,11 +190,8 @@ impl Varying<F64x4> for LaneModels<'_> {
     }
     #[inline(always)]
     fn friction_levels(&self, i: usize) -> [F64x4; 4] {
-        let f = |k: usize| self.lanes(|m| {
-            let f = &m.joints[i].friction;
-            [f.coulomb[0], f.coulomb[1], f.viscous[0], f.viscous[1]][k]
-        });
-        [f(0), f(1), f(2), f(3)]
+        let levels = self.0.map(|m| m.joints[i].friction.levels());
+        std::array::from_fn(|k| simba::simd::AutoSimd(levels.map(|l| l[k])))
     }
 }
 

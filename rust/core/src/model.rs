@@ -245,16 +245,7 @@ impl Model {
             .links
             .iter()
             .zip(&self.inertia_origin)
-            .map(|(l, io)| {
-                // [[m𝟙, −m[c]×], [m[c]×, I_O]]: (f, n) = I (a, α) for a body at rest.
-                let mc = crate::hydro::skew(&l.com) * l.mass;
-                let mut s = nalgebra::Matrix6::zeros();
-                s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * l.mass));
-                s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
-                s.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
-                s.fixed_view_mut::<3, 3>(3, 3).copy_from(io);
-                s
-            })
+            .map(|(l, io)| crate::kernel::rigid_spatial_inertia(&l.com, l.mass, io))
             .collect();
         self.strips = self
             .links
