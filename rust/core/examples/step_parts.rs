@@ -61,6 +61,58 @@ fn time_sim_step(sim: &mut Simulator, hold: &[f64], q: &[f64], v: &[f64], iters:
     });
 }
 
+/// The analysis queries on one pack of four rows (each SIMD mode) against four f64 calls.
+fn time_packs(model: &Model) {
+    use uwarm_core::pack::{self, Query};
+    use uwarm_core::sim::{set_pack_mode, PackMode};
+    let tr = FourierTrajectory::paper_tracking();
+    let rows: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = (0..4).map(|k| tr.eval(0.3 + k as f64)).collect();
+    let mut wsp = Workspace::new(model);
+    let n = 100_000;
+    if let Some(which) = std::env::args().nth(2) {
+        // One query in the AVX2 build for a long time (for `perf record`).
+        let query = match which.as_str() {
+            "id" => Query::InverseDynamics,
+            "mm" => Query::MassMatrix,
+            "fd" => Query::ForwardDynamics,
+            _ => Query::Breakdown,
+        };
+        let mut out = vec![0.0; 4 * query.width(model.dof())];
+        let ins: Vec<pack::RowIn<'_>> = rows.iter().map(|(q, v, a)| (&q[..], &v[..], &a[..])).collect();
+        set_pack_mode(PackMode::Avx2);
+        time(&format!("{which}: pack of 4, Avx2"), 2 * n, || {
+            black_box(pack::eval(model, &mut wsp, query, black_box(&ins), 25.0, &mut out));
+        });
+        return;
+    }
+    for (name, query) in [
+        ("inverse dynamics", Query::InverseDynamics),
+        ("mass matrix", Query::MassMatrix),
+        ("forward dynamics", Query::ForwardDynamics),
+        ("breakdown", Query::Breakdown),
+    ] {
+        let mut out = vec![0.0; 4 * query.width(model.dof())];
+        let ins: Vec<pack::RowIn<'_>> = rows.iter().map(|(q, v, a)| (&q[..], &v[..], &a[..])).collect();
+        for mode in [PackMode::Lanes, PackMode::Avx2] {
+            set_pack_mode(mode);
+            time(&format!("{name}: pack of 4, {mode:?}"), n, || {
+                black_box(pack::eval(model, &mut wsp, query, black_box(&ins), 25.0, &mut out));
+            });
+        }
+        let mut d = Data::new(model);
+        time(&format!("{name}: 4 f64 calls"), n, || {
+            for (q, v, a) in &rows {
+                match query {
+                    Query::InverseDynamics => { black_box(rnea(model, &mut d, black_box(q), v, a, 25.0).unwrap()[0]); }
+                    Query::MassMatrix => { black_box(crba(model, &mut d, black_box(q)).unwrap()[0]); }
+                    Query::ForwardDynamics => { black_box(forward_dynamics(model, &mut d, black_box(q), v, a, 25.0).unwrap()[0]); }
+                    Query::Breakdown => { black_box(rnea_breakdown(model, &mut d, black_box(q), v, a, 25.0).unwrap().rigid_body[0]); }
+                }
+            }
+        });
+    }
+}
+
 fn main() {
     let model = Arc::new(paper_model());
     let tr = FourierTrajectory::paper_tracking();
@@ -71,6 +123,10 @@ fn main() {
     let mut ws = Workspace::<f64>::new(&model);
     let mut out = StepOut::<f64, 6>::default();
     let n = 200_000;
+    if std::env::args().nth(1).as_deref() == Some("pack") {
+        time_packs(&model);
+        return;
+    }
     if std::env::args().nth(1).as_deref() == Some("sim") {
         let (mut sim, hold) = paper_sim(&model, &q, &v);
         time_sim_step(&mut sim, &hold, &q, &v, 200_000);

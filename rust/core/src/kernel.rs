@@ -12,7 +12,7 @@
 use crate::error::{Error, Result};
 use crate::hydro::skew;
 use crate::model::{Effects, Model};
-use crate::scalar::{c, c3, c33, c66, F64x4, Lane, Real, LANES};
+use crate::scalar::{block, c, c3, c33, c66, column, identity, zeros, F64x4, Lane, Real, LANES};
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, SimdBool, Vector3, Vector6};
 
 pub(crate) const RIGID: usize = 0;
@@ -43,9 +43,9 @@ impl<T: Lane> Composite<T> {
     #[inline(always)]
     fn of(m: &Matrix6<T>) -> Self {
         Composite {
-            a: m.fixed_view::<3, 3>(0, 0).into_owned(),
-            b: m.fixed_view::<3, 3>(0, 3).into_owned(),
-            c: m.fixed_view::<3, 3>(3, 3).into_owned(),
+            a: block(m, 0, 0),
+            b: block(m, 0, 3),
+            c: block(m, 3, 3),
         }
     }
 }
@@ -135,8 +135,8 @@ impl<T: Lane> Varying<T> for Model {
 #[inline(always)]
 pub(crate) fn rigid_spatial_inertia<T: Lane>(com: &Vector3<f64>, mass: T, io: &Matrix3<T>) -> Matrix6<T> {
     let mc = c33::<T>(&skew(com)) * mass;
-    let mut s = Matrix6::zeros();
-    s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * mass));
+    let mut s: Matrix6<T> = zeros();
+    s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(identity::<T, 3>() * mass));
     s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
     s.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
     s.fixed_view_mut::<3, 3>(3, 3).copy_from(io);
@@ -215,7 +215,7 @@ pub fn axis_rotation<T: Lane>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
         return Matrix3::new(co, -s, z, s, co, z, z, z, o);
     }
     let k: Matrix3<T> = c33(&skew(axis));
-    Matrix3::identity() + k * s + mm(&k, &k) * (o - co)
+    identity::<T, 3>() + k * s + mm(&k, &k) * (o - co)
 }
 
 /// A x for fixed sizes, with the operations of nalgebra's `A * x` for f64 in their order (y =
@@ -235,9 +235,9 @@ pub(crate) fn mv<T: Lane, const R: usize, const C: usize>(a: &SMatrix<T, R, C>, 
 /// A B for fixed sizes, column by column as [`mv`] (nalgebra's order: the same bits).
 #[inline(always)]
 pub(crate) fn mm<T: Lane, const R: usize, const K: usize, const C: usize>(a: &SMatrix<T, R, K>, b: &SMatrix<T, K, C>) -> SMatrix<T, R, C> {
-    let mut out = SMatrix::<T, R, C>::zeros();
+    let mut out = zeros::<T, R, C>();
     for j in 0..C {
-        out.set_column(j, &mv(a, &b.column(j).into_owned()));
+        out.set_column(j, &mv(a, &column(b, j)));
     }
     out
 }
@@ -264,7 +264,7 @@ pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
             // full product, bit for bit.
             let (s, co) = q[i].simd_sin_cos();
             let (c0, c1) = (p.column(0), p.column(1));
-            Matrix3::from_columns(&[c0 * co + c1 * s, c1 * co - c0 * s, p.column(2).into_owned()])
+            Matrix3::from_columns(&[c0 * co + c1 * s, c1 * co - c0 * s, column(&p, 2)])
         } else {
             mm(&p, &axis_rotation(&j.axis, q[i]))
         };
@@ -312,7 +312,7 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
     joint_rotations(model, ws, q);
     // Forward recursion, eqs. (1)–(4): velocities and true accelerations of each frame; gravity
     // and current are carried into each link frame alongside.
-    let z3 = Vector3::<T>::zeros();
+    let z3: Vector3<T> = zeros();
     let (mut w_p, mut v_p, mut al_p, mut a_p) = (z3, z3, z3, z3);
     let (mut g_local, mut vc) = (c3::<T>(&model.gravity), pv.current());
     for i in 0..n {
@@ -618,12 +618,12 @@ pub struct StepOut<T: Lane, const N: usize> {
 impl<T: Lane, const N: usize> Default for StepOut<T, N> {
     fn default() -> Self {
         StepOut {
-            q: SVector::zeros(),
-            qd: SVector::zeros(),
-            friction: SVector::zeros(),
-            qdd: SVector::zeros(),
-            bias: SVector::zeros(),
-            mass: SMatrix::zeros(),
+            q: zeros(),
+            qd: zeros(),
+            friction: zeros(),
+            qdd: zeros(),
+            bias: zeros(),
+            mass: zeros(),
         }
     }
 }
@@ -678,18 +678,18 @@ pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool, V: Varying<
     let model = pv.model();
     let h: T = c(model.dt);
     let no_friction = Effects { friction: false, ..model.effects };
-    let zeros = SVector::<T, N>::zeros();
+    let zero = zeros::<T, N, 1>();
     // n(q, q̇): Coriolis, net weight, drag, added-mass velocity terms (friction apart).
     let pass = Pass { effects: no_friction, gravity: true, separate: false };
     if FLAT {
-        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
         crba_body(pv, ws, out.mass.as_mut_slice());
     } else {
-        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
         crba_into(pv, ws, out.mass.as_mut_slice());
     }
-    let mut slope = SVector::<T, N>::zeros();
-    let mut rhs = SVector::<T, N>::zeros();
+    let mut slope = zeros::<T, N, 1>();
+    let mut rhs = zeros::<T, N, 1>();
     for i in 0..N {
         let (tf, s) = if model.effects.friction {
             model.joints[i].friction.torque_and_slope_with(pv.friction_levels(i), qd[i], kelvin)
@@ -724,10 +724,10 @@ pub fn forward_dynamics<T: Real, const N: usize>(
     mass: &mut SMatrix<T, N, N>,
     ddq: &mut SVector<T, N>,
 ) -> Result<()> {
-    let zeros = SVector::<T, N>::zeros();
+    let zero = zeros::<T, N, 1>();
     let pass = Pass { effects: model.effects, gravity: true, separate: false };
-    let mut nle = SVector::<T, N>::zeros();
-    rnea_into(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, nle.as_mut_slice(), None);
+    let mut nle = zeros::<T, N, 1>();
+    rnea_into(model, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, nle.as_mut_slice(), None);
     crba_into(model, ws, mass.as_mut_slice());
     *ddq = u - nle;
     spd_solve(mass, None, ddq)

@@ -6,7 +6,7 @@
 
 use crate::kernel::{self, Pass, Workspace};
 use crate::model::Model;
-use crate::scalar::{F64x4, LANES};
+use crate::scalar::{zeros, F64x4, LANES};
 use crate::sim::{pack_mode, PackMode};
 use nalgebra::{SMatrix, SVector};
 use simba::simd::AutoSimd;
@@ -83,7 +83,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             }
         }
         Query::MassMatrix => {
-            let mut m = SMatrix::<F64x4, N, N>::zeros();
+            let mut m = zeros::<F64x4, N, N>();
             crba(avx2, model, ws, &q, m.as_mut_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 for i in 0..N {
@@ -96,11 +96,11 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
         Query::ForwardDynamics => {
             // As crate::forward_dynamics: nle = rnea(q, q̇, 0) with every effect, M after its
             // rotations, then (M) q̈ = τ − nle by the same Cholesky.
-            let zeros = [AutoSimd([0.0; LANES]); N];
+            let zero = [AutoSimd([0.0; LANES]); N];
             let mut nle = [AutoSimd([0.0; LANES]); N];
             let pass = Pass { effects: model.effects, gravity: true, separate: false };
-            rnea(avx2, model, ws, &q, &v, &zeros, t, pass, &mut nle, None);
-            let mut m = SMatrix::<F64x4, N, N>::zeros();
+            rnea(avx2, model, ws, &q, &v, &zero, t, pass, &mut nle, None);
+            let mut m = zeros::<F64x4, N, N>();
             crba_after(avx2, model, ws, m.as_mut_slice());
             let mut rhs = SVector::<F64x4, N>::from_fn(|i, _| a[i] - nle[i]);
             let bad = solve(avx2, &m, &mut rhs);

@@ -7,7 +7,7 @@
 //! the identity, so the generic code computes exactly the operations of a hand-written f64 one
 //! (bit for bit).
 
-use nalgebra::{Matrix3, Matrix6, RealField, SimdBool, SimdRealField, Vector3};
+use nalgebra::{Matrix3, Matrix6, RealField, SMatrix, SVector, SimdBool, SimdRealField, Vector3};
 
 /// A real scalar the algorithms run on: `f64` or a dual number (`Copy` so that fixed-size
 /// nalgebra arrays of it are `Copy` too).
@@ -46,6 +46,34 @@ pub fn lane<T: Lane>(x: T, i: usize) -> T::Element {
 #[inline(always)]
 pub fn c<T: Lane>(x: f64) -> T {
     nalgebra::convert(x)
+}
+
+/// The zero matrix (any fixed size, vectors included), element by element. nalgebra's `zeros()`
+/// fills from an iterator of `Option<T>`, which for a 32-byte pack of lanes compiles to stores
+/// and reloads that do not forward (measured: a third of a pack's mass-matrix query); this is
+/// the same matrix for every scalar.
+#[inline(always)]
+pub fn zeros<T: Lane, const R: usize, const C: usize>() -> SMatrix<T, R, C> {
+    SMatrix::from_fn(|_, _| T::zero())
+}
+
+/// The identity matrix, element by element (as [`zeros`], instead of nalgebra's `identity()`).
+#[inline(always)]
+pub fn identity<T: Lane, const R: usize>() -> SMatrix<T, R, R> {
+    SMatrix::from_fn(|i, j| if i == j { T::one() } else { T::zero() })
+}
+
+/// Column `j` of `m` as an owned vector, element by element (as [`zeros`], instead of
+/// `m.column(j).into_owned()`, which copies through an iterator).
+#[inline(always)]
+pub fn column<T: Lane, const R: usize, const C: usize>(m: &SMatrix<T, R, C>, j: usize) -> SVector<T, R> {
+    SVector::from_fn(|i, _| m[(i, j)])
+}
+
+/// The R × C block of `m` at (r0, c0), owned, element by element (as [`column`]).
+#[inline(always)]
+pub fn block<T: Lane, const R: usize, const C: usize, const RM: usize, const CM: usize>(m: &SMatrix<T, RM, CM>, r0: usize, c0: usize) -> SMatrix<T, R, C> {
+    SMatrix::from_fn(|i, j| m[(r0 + i, c0 + j)])
 }
 
 /// A 3-vector of f64 constants as `T`.

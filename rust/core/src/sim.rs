@@ -10,7 +10,7 @@ use crate::dynamics::{rnea_pass, Breakdown, Data};
 use crate::error::{check_vec, Error, Result};
 use crate::kernel::{self, LaneModels, Pass, StepOut, Varying, Workspace};
 use crate::model::{Effects, Model, MAX_DOF};
-use crate::scalar::{F64x4, LANES};
+use crate::scalar::{zeros, F64x4, LANES};
 use simba::simd::AutoSimd;
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -430,9 +430,9 @@ fn lanes_n<const N: usize>(
 ) -> [bool; LANES] {
     let src: [usize; LANES] = std::array::from_fn(|l| if live[l] { l } else { first });
     let sims: [&Simulator; LANES] = src.map(|l| &*lanes[l].as_ref().unwrap().0);
-    let mut q = SVector::<F64x4, N>::zeros();
-    let mut qd = SVector::<F64x4, N>::zeros();
-    let mut u = SVector::<F64x4, N>::zeros();
+    let mut q = zeros::<F64x4, N, 1>();
+    let mut qd = zeros::<F64x4, N, 1>();
+    let mut u = zeros::<F64x4, N, 1>();
     for (l, s) in sims.iter().enumerate() {
         for i in 0..N {
             q[i].0[l] = s.state.q[i];
