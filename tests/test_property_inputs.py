@@ -148,3 +148,20 @@ def test_batched_mass_matrix_and_breakdown_equal_the_loop(simd):
     # The parts sum to inverse dynamics (the documented identity), row by row.
     np.testing.assert_allclose(sum(b.values()), ARM.inverse_dynamics(q, v, a), rtol=1e-12, atol=1e-9)
     assert ARM.inverse_dynamics(np.zeros((0, N)), np.zeros(N), np.zeros(N)).shape == (0, N)
+
+
+def test_batched_inputs_in_any_layout_or_real_dtype_equal_their_float64_copy():
+    # The batched arguments are read by one copy when C-contiguous float64 and element by element
+    # otherwise: Fortran order, a strided view, integers and float32 must give the same rows.
+    rng = np.random.default_rng(9)
+    q = rng.uniform(-1.5, 1.5, (33, N))
+    v = rng.uniform(-1.0, 1.0, (33, N))
+    a = rng.integers(-2, 3, (33, N))
+    want = ARM.inverse_dynamics(np.ascontiguousarray(q), v, a.astype(np.float64))
+    wide = np.zeros((33, 2 * N))
+    wide[:, ::2] = q
+    for qq in (np.asfortranarray(q), wide[:, ::2], q[::-1][::-1]):
+        assert np.array_equal(ARM.inverse_dynamics(qq, v, a), want)
+    q32 = q.astype(np.float32)
+    assert np.array_equal(ARM.mass_matrix(q32), ARM.mass_matrix(q32.astype(np.float64)))
+    assert not np.array_equal(ARM.mass_matrix(q32), ARM.mass_matrix(q))  # the float32 values are what was read

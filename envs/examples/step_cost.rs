@@ -22,7 +22,25 @@ fn single(hydro: bool, steps: usize) -> f64 {
 }
 
 fn batched(threads: usize, n: usize, steps: usize) -> f64 {
-    let mut b = BatchEnv::new(Arc::new(uwarm_core::paper_model()), ScenarioConfig::paper(), n, Some(threads)).unwrap();
+    batched_with(ScenarioConfig::paper(), threads, n, steps)
+}
+
+/// Every parameter domain randomisation draws, each env its own model (packs of variants).
+fn randomized() -> ScenarioConfig {
+    ScenarioConfig {
+        randomization: uwarm_envs::DomainRandomization {
+            mass: Some([0.9, 1.1]),
+            friction: Some([0.8, 1.2]),
+            drag: Some([0.8, 1.2]),
+            added_mass: Some([0.8, 1.2]),
+            current: Some([0.1, 0.1, 0.1]),
+        },
+        ..ScenarioConfig::paper()
+    }
+}
+
+fn batched_with(cfg: ScenarioConfig, threads: usize, n: usize, steps: usize) -> f64 {
+    let mut b = BatchEnv::new(Arc::new(uwarm_core::paper_model()), cfg, n, Some(threads)).unwrap();
     let d = b.obs_dim();
     let mut obs = vec![0.0; n * d];
     let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
@@ -59,6 +77,12 @@ fn best(f: impl Fn() -> f64, better_is_less: bool) -> f64 {
 }
 
 fn main() {
+    if std::env::args().nth(1).as_deref() == Some("randomized") {
+        // The domain-randomised batch alone, one thread, long (for `perf record`).
+        let one = best(|| batched_with(randomized(), 1, 256, 400), false);
+        println!("randomised batch 256, 1 thread: {one:.0} env-steps/s");
+        return;
+    }
     // Best of 5: the machine may be shared.
     println!("simulator step alone:                     {:.2} µs", best(|| sim_only(20_000), true));
     println!("single step, with hydrodynamic info:      {:.2} µs", best(|| single(true, 20_000), true));
@@ -66,6 +90,9 @@ fn main() {
     let one = best(|| batched(1, 256, 100), false);
     let two = best(|| batched(2, 256, 100), false);
     println!("batch 256, 1 thread: {one:.0} env-steps/s; 2 threads: {two:.0} ({:.2}×)", two / one);
+    let one = best(|| batched_with(randomized(), 1, 256, 100), false);
+    let two = best(|| batched_with(randomized(), 2, 256, 100), false);
+    println!("randomised batch 256, 1 thread: {one:.0} env-steps/s; 2 threads: {two:.0} ({:.2}×)", two / one);
 }
 
 

@@ -149,9 +149,12 @@ pub(crate) fn rigid_spatial_inertia<T: Lane>(com: &Vector3<f64>, mass: T, io: &M
 pub struct LaneModels<'a>(pub [&'a Model; LANES]);
 
 impl LaneModels<'_> {
+    /// `f` of each lane's model, as one pack. Written out lane by lane: `[T; N]::map` and
+    /// `std::array::from_fn` were left as calls in the AVX2 build (measured).
     #[inline(always)]
     fn lanes(&self, f: impl Fn(&Model) -> f64) -> F64x4 {
-        simba::simd::AutoSimd(self.0.map(f))
+        let m = &self.0;
+        simba::simd::AutoSimd([f(m[0]), f(m[1]), f(m[2]), f(m[3])])
     }
 }
 
@@ -166,8 +169,13 @@ impl Varying<F64x4> for LaneModels<'_> {
     }
     #[inline(always)]
     fn inertia_origin(&self, i: usize) -> Matrix3<F64x4> {
-        let io = self.0.map(|m| &m.inertia_origin[i]);
-        Matrix3::from_fn(|r, k| simba::simd::AutoSimd(io.map(|x| x[(r, k)])))
+        let mut io = zeros::<F64x4, 3, 3>();
+        for k in 0..3 {
+            for r in 0..3 {
+                io[(r, k)] = self.lanes(|m| m.inertia_origin[i][(r, k)]);
+            }
+        }
+        io
     }
     /// By [`rigid_spatial_inertia`], as `Model` forms it (the COM is shared).
     #[inline(always)]
@@ -186,12 +194,12 @@ impl Varying<F64x4> for LaneModels<'_> {
     }
     #[inline(always)]
     fn current(&self) -> Vector3<F64x4> {
-        Vector3::from_fn(|r, _| self.lanes(|m| m.current[r]))
+        Vector3::new(self.lanes(|m| m.current.x), self.lanes(|m| m.current.y), self.lanes(|m| m.current.z))
     }
     #[inline(always)]
     fn friction_levels(&self, i: usize) -> [F64x4; 4] {
-        let levels = self.0.map(|m| m.joints[i].friction.levels());
-        std::array::from_fn(|k| simba::simd::AutoSimd(levels.map(|l| l[k])))
+        let f = |k: usize| self.lanes(|m| m.joints[i].friction.levels()[k]);
+        [f(0), f(1), f(2), f(3)]
     }
 }
 
@@ -240,6 +248,15 @@ pub(crate) fn mm<T: Lane, const R: usize, const K: usize, const C: usize>(a: &SM
         out.set_column(j, &mv(a, &column(b, j)));
     }
     out
+}
+
+/// a += b entry by entry (nalgebra's `+=`, the same sums, but always inlined: for packs of
+/// lanes it was left as a call in the AVX2 build, measured).
+#[inline(always)]
+fn acc<T: Lane, const R: usize, const C: usize>(a: &mut SMatrix<T, R, C>, b: &SMatrix<T, R, C>) {
+    for (x, y) in a.iter_mut().zip(b.iter()) {
+        *x += *y;
+    }
 }
 
 /// `a` where `cond`, else `b`, lane by lane (for one lane: `if cond { a } else { b }`).
@@ -454,9 +471,9 @@ fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, r: &Matrix3<T>, p: &Vect
     let cc = mm(&mm(r, &child.c), &rt);
     let p = c3::<T>(p);
     let pa_bt = skew_mul(&p, &a) + b.transpose();
-    parent.a += a;
-    parent.b += b - mul_skew(&a, &p);
-    parent.c += cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p);
+    acc(&mut parent.a, &a);
+    acc(&mut parent.b, &(b - mul_skew(&a, &p)));
+    acc(&mut parent.c, &(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
 }
 
 /// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
@@ -475,9 +492,9 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
         if model.effects.added_mass {
             // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
             let lam = Composite::of(&pv.added_mass_inertia(i));
-            ci.a += lam.a;
-            ci.b += lam.b;
-            ci.c += lam.c;
+            acc(&mut ci.a, &lam.a);
+            acc(&mut ci.b, &lam.b);
+            acc(&mut ci.c, &lam.c);
         }
         ws.composite[i] = ci;
     }

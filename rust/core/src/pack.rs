@@ -51,10 +51,19 @@ pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowI
 fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
     // Missing lanes copy row 0 (computed, never written).
     let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
-    let gather = |pick: fn(RowIn<'_>) -> &[f64]| -> [F64x4; N] { std::array::from_fn(|i| AutoSimd(std::array::from_fn(|l| pick(row(l))[i]))) };
-    let q = gather(|r| r.0);
-    let v = if query == Query::MassMatrix { [AutoSimd([0.0; LANES]); N] } else { gather(|r| r.1) };
-    let a = if query == Query::MassMatrix { [AutoSimd([0.0; LANES]); N] } else { gather(|r| r.2) };
+    // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
+    // an inverse-dynamics pack).
+    let (mut q, mut v, mut a) = ([AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N]);
+    for l in 0..LANES {
+        let (rq, rv, ra) = row(l);
+        for i in 0..N {
+            q[i].0[l] = rq[i];
+            if query != Query::MassMatrix {
+                v[i].0[l] = rv[i];
+                a[i].0[l] = ra[i];
+            }
+        }
+    }
     let t = AutoSimd([temperature; LANES]);
     let width = query.width(N);
     let mut failed = [false; LANES];

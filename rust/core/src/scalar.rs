@@ -48,32 +48,46 @@ pub fn c<T: Lane>(x: f64) -> T {
     nalgebra::convert(x)
 }
 
-/// The zero matrix (any fixed size, vectors included), element by element. nalgebra's `zeros()`
+/// The zero matrix (any fixed size, vectors included), from an array. nalgebra's `zeros()`
 /// fills from an iterator of `Option<T>`, which for a 32-byte pack of lanes compiles to stores
-/// and reloads that do not forward (measured: a third of a pack's mass-matrix query); this is
-/// the same matrix for every scalar.
+/// and reloads that do not forward (measured: a third of a pack's mass-matrix query), and its
+/// `from_fn` was left as a call in the AVX2 build; this is the same matrix for every scalar.
 #[inline(always)]
 pub fn zeros<T: Lane, const R: usize, const C: usize>() -> SMatrix<T, R, C> {
-    SMatrix::from_fn(|_, _| T::zero())
+    SMatrix::from_array_storage(nalgebra::ArrayStorage([[T::zero(); R]; C]))
 }
 
-/// The identity matrix, element by element (as [`zeros`], instead of nalgebra's `identity()`).
+/// The identity matrix (as [`zeros`], instead of nalgebra's `identity()`).
 #[inline(always)]
 pub fn identity<T: Lane, const R: usize>() -> SMatrix<T, R, R> {
-    SMatrix::from_fn(|i, j| if i == j { T::one() } else { T::zero() })
+    let mut m = zeros::<T, R, R>();
+    for i in 0..R {
+        m[(i, i)] = T::one();
+    }
+    m
 }
 
-/// Column `j` of `m` as an owned vector, element by element (as [`zeros`], instead of
-/// `m.column(j).into_owned()`, which copies through an iterator).
+/// Column `j` of `m` as an owned vector (as [`zeros`], instead of `m.column(j).into_owned()`,
+/// which copies through an iterator).
 #[inline(always)]
 pub fn column<T: Lane, const R: usize, const C: usize>(m: &SMatrix<T, R, C>, j: usize) -> SVector<T, R> {
-    SVector::from_fn(|i, _| m[(i, j)])
+    let mut v = zeros::<T, R, 1>();
+    for i in 0..R {
+        v[i] = m[(i, j)];
+    }
+    v
 }
 
-/// The R × C block of `m` at (r0, c0), owned, element by element (as [`column`]).
+/// The R × C block of `m` at (r0, c0), owned (as [`column`]).
 #[inline(always)]
 pub fn block<T: Lane, const R: usize, const C: usize, const RM: usize, const CM: usize>(m: &SMatrix<T, RM, CM>, r0: usize, c0: usize) -> SMatrix<T, R, C> {
-    SMatrix::from_fn(|i, j| m[(r0 + i, c0 + j)])
+    let mut b = zeros::<T, R, C>();
+    for j in 0..C {
+        for i in 0..R {
+            b[(i, j)] = m[(r0 + i, c0 + j)];
+        }
+    }
+    b
 }
 
 /// A 3-vector of f64 constants as `T`.

@@ -256,14 +256,21 @@ pub fn real_array(obj: &Bound<'_, PyAny>) -> Result<RealArray, Refusal> {
         };
         return Err(refuse(format!("{what}: {}", short_repr(obj))));
     }
-    let arr = arr.call_method1("astype", ("float64",)).map_err(|_| refuse(describe(obj)))?;
+    // No copy when it is float64 already (copy=False); the data are copied once below.
+    let kw = pyo3::types::PyDict::new(py);
+    kw.set_item("copy", false).map_err(|_| refuse(describe(obj)))?;
+    let arr = arr.call_method("astype", ("float64",), Some(&kw)).map_err(|_| refuse(describe(obj)))?;
     let untyped = arr.cast::<numpy::PyUntypedArray>().map_err(|_| refuse(describe(obj)))?;
     let shape = untyped.shape().to_vec();
     let ndim = shape.len();
     let flat = arr.call_method0("ravel").map_err(|_| refuse(describe(obj)))?;
     let flat = flat.cast::<PyArray1<f64>>().map_err(|_| refuse(describe(obj)))?;
     let ro = flat.readonly();
-    let data = ro.as_array().iter().copied().collect();
+    // One memcpy when contiguous (ravel of a C-ordered array is a view), else element by element.
+    let data = match ro.as_slice() {
+        Ok(s) => s.to_vec(),
+        Err(_) => ro.as_array().iter().copied().collect(),
+    };
     Ok(RealArray { data, ndim, shape })
 }
 
