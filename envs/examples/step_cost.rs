@@ -83,6 +83,12 @@ fn main() {
         println!("randomised batch 256, 1 thread: {one:.0} env-steps/s");
         return;
     }
+    if std::env::args().nth(1).as_deref() == Some("batch") {
+        // The shared-model batch alone, one thread, long (for `perf record`).
+        let one = best(|| batched(1, 256, 400), false);
+        println!("batch 256, 1 thread: {one:.0} env-steps/s");
+        return;
+    }
     // Best of 5: the machine may be shared.
     println!("simulator step alone:                     {:.2} µs", best(|| sim_only(20_000), true));
     println!("single step, with hydrodynamic info:      {:.2} µs", best(|| single(true, 20_000), true));

@@ -12,8 +12,8 @@
 //! `SimdRealField`, `SimdComplexField`, `Field`, `SimdValue`), num-traits (`Num`, `Signed`,
 //! `FromPrimitive`, …), approx and simba's `SubsetOf`/`SupersetOf`. Every elementary function
 //! follows the chain rule f(x + x′ε) = f(x) + f′(x) x′ ε ([`DualN::chain`]) with the real part
-//! computed by the f64 function itself, so the real part of any computation equals the f64
-//! computation bit for bit. Comparisons (`==`, `<`, `max`, …) look at the real part only, so
+//! computed by the f64 function itself (for sin and cos the kernel's, [`crate::scalar::sin_cos_poly`]),
+//! so the real part of any computation equals the f64 computation bit for bit. Comparisons (`==`, `<`, `max`, …) look at the real part only, so
 //! dual code takes the same branches as f64 code (and the derivative of the branch taken).
 //! Piecewise-constant functions (`floor`, `round`, `signum`, …) have zero derivative; at a kink
 //! (`abs` at 0, `hypot` at the origin) the derivative is that of one side (documented per method).
@@ -653,17 +653,19 @@ impl<const W: usize> ComplexField for DualN<W> {
     }
     #[inline]
     fn sin(self) -> Self {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = crate::scalar::sin_cos_poly(self.re);
         self.chain(s, c)
     }
+    /// cos, sin and sin_cos take the real part's by the kernel's f64 function
+    /// ([`crate::scalar::sin_cos_poly`]), so that dual code equals f64 code there too.
     #[inline]
     fn cos(self) -> Self {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = crate::scalar::sin_cos_poly(self.re);
         self.chain(c, -s)
     }
     #[inline]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = crate::scalar::sin_cos_poly(self.re);
         (self.chain(s, c), self.chain(c, -s))
     }
     #[inline]
@@ -945,10 +947,10 @@ mod tests {
             ("tanh", |x| x.tanh(), f64::tanh, |x| 1.0 / x.cosh().powi(2)),
             ("sqrt", |x| x.sqrt(), f64::sqrt, |x| 0.5 / x.sqrt()),
             ("cbrt", |x| x.cbrt(), f64::cbrt, |x| x.powf(-2.0 / 3.0) / 3.0),
-            ("sin", |x| x.sin(), f64::sin, f64::cos),
-            ("cos", |x| x.cos(), f64::cos, |x| -x.sin()),
-            ("sin_cos.0", |x| x.sin_cos().0, f64::sin, f64::cos),
-            ("sin_cos.1", |x| x.sin_cos().1, f64::cos, |x| -x.sin()),
+            ("sin", |x| x.sin(), |x| crate::scalar::sin_cos_poly(x).0, f64::cos),
+            ("cos", |x| x.cos(), |x| crate::scalar::sin_cos_poly(x).1, |x| -x.sin()),
+            ("sin_cos.0", |x| x.sin_cos().0, |x| crate::scalar::sin_cos_poly(x).0, f64::cos),
+            ("sin_cos.1", |x| x.sin_cos().1, |x| crate::scalar::sin_cos_poly(x).1, |x| -x.sin()),
             ("tan", |x| x.tan(), f64::tan, |x| 1.0 / x.cos().powi(2)),
             ("asin", |x| x.asin(), f64::asin, |x| 1.0 / (1.0 - x * x).sqrt()),
             ("acos", |x| x.acos(), f64::acos, |x| -1.0 / (1.0 - x * x).sqrt()),

@@ -12,7 +12,7 @@
 use crate::error::{Error, Result};
 use crate::hydro::skew;
 use crate::model::{Effects, Model};
-use crate::scalar::{block, c, c3, c33, c66, column, identity, zeros, F64x4, Lane, Real, LANES};
+use crate::scalar::{block, c, c3, c33, c66, column, identity, sin_cos, zeros, F64x4, Lane, Real, LANES};
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, SimdBool, Vector3, Vector6};
 
 pub(crate) const RIGID: usize = 0;
@@ -217,7 +217,7 @@ pub struct Pass {
 /// Rotation by angle `q` about the unit `axis` (Rodrigues), for any scalar.
 #[inline(always)]
 pub fn axis_rotation<T: Lane>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
-    let (s, co) = q.simd_sin_cos();
+    let (s, co) = sin_cos(q);
     let (o, z) = (T::one(), T::zero());
     if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
         return Matrix3::new(co, -s, z, s, co, z, z, z, o);
@@ -279,7 +279,7 @@ pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
         ws.rotation[i] = if j.axis.x == 0.0 && j.axis.y == 0.0 && j.axis.z == 1.0 {
             // P·Rz(q) by columns, the zero and unit entries of Rz skipped: the same sums as the
             // full product, bit for bit.
-            let (s, co) = q[i].simd_sin_cos();
+            let (s, co) = sin_cos(q[i]);
             let (c0, c1) = (p.column(0), p.column(1));
             Matrix3::from_columns(&[c0 * co + c1 * s, c1 * co - c0 * s, column(&p, 2)])
         } else {

@@ -166,8 +166,20 @@ unsafe fn rnea_avx2<const N: usize>(
 
 #[inline]
 fn crba<const N: usize>(avx2: bool, model: &Model, ws: &mut Workspace<F64x4>, q: &[F64x4; N], mass: &mut [F64x4]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: as above. The rotations too (their sin and cos are vectorised).
+        return unsafe { crba_with_rotations_avx2(model, ws, q, mass) };
+    }
     kernel::joint_rotations(model, ws, q);
     crba_after(avx2, model, ws, mass)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn crba_with_rotations_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, q: &[F64x4; N], mass: &mut [F64x4]) {
+    kernel::joint_rotations(model, ws, q);
+    kernel::crba_body(model, ws, mass)
 }
 
 #[inline]

@@ -98,7 +98,8 @@ impl FourierTrajectory {
         qdd[..n].fill(0.0);
         for j in 0..self.harmonics {
             let wj = self.base_frequency * (j + 1) as f64;
-            let (s, c) = (wj * t).sin_cos();
+            // The kernel's sin and cos (within 1e-15 of libm, docs/model.md §7), which is cheaper.
+            let (s, c) = crate::scalar::sin_cos_poly(wj * t);
             for i in 0..n {
                 let (a, b) = (self.a[j * n + i], self.b[j * n + i]);
                 q[i] += (a * s - b * c) / wj;
