@@ -21,8 +21,9 @@ pub trait Lane: SimdRealField + Copy + 'static {}
 impl<T: SimdRealField + Copy + 'static> Lane for T {}
 
 /// Four f64 lanes, one env each (simba's `AutoSimd<[f64; 4]>`). Arithmetic is lane-wise IEEE
-/// (vectorised by the compiler); `sin`, `cos`, `tanh`, `powf` and `sqrt` call the f64 functions
-/// lane by lane, so every lane equals the f64 path bit for bit.
+/// (vectorised by the compiler); `tanh`, `powf` and `sqrt` call the f64 functions lane by lane,
+/// and the kernel's sin and cos ([`sin_cos`]) are the same operations for one value and for each
+/// lane, so every lane equals the f64 path bit for bit.
 pub type F64x4 = simba::simd::AutoF64x4;
 
 /// Lanes of a pack.
