@@ -12,7 +12,7 @@
 use crate::error::{Error, Result};
 use crate::hydro::skew;
 use crate::model::{Effects, Model};
-use crate::scalar::{c, c3, c33, c66, F64x4, Lane, Real, LANES};
+use crate::scalar::{block, c, c3, c33, c66, column, identity, sin_cos, zeros, F64x4, Lane, Real, LANES};
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, SimdBool, Vector3, Vector6};
 
 pub(crate) const RIGID: usize = 0;
@@ -43,9 +43,9 @@ impl<T: Lane> Composite<T> {
     #[inline(always)]
     fn of(m: &Matrix6<T>) -> Self {
         Composite {
-            a: m.fixed_view::<3, 3>(0, 0).into_owned(),
-            b: m.fixed_view::<3, 3>(0, 3).into_owned(),
-            c: m.fixed_view::<3, 3>(3, 3).into_owned(),
+            a: block(m, 0, 0),
+            b: block(m, 0, 3),
+            c: block(m, 3, 3),
         }
     }
 }
@@ -135,8 +135,8 @@ impl<T: Lane> Varying<T> for Model {
 #[inline(always)]
 pub(crate) fn rigid_spatial_inertia<T: Lane>(com: &Vector3<f64>, mass: T, io: &Matrix3<T>) -> Matrix6<T> {
     let mc = c33::<T>(&skew(com)) * mass;
-    let mut s = Matrix6::zeros();
-    s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * mass));
+    let mut s: Matrix6<T> = zeros();
+    s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(identity::<T, 3>() * mass));
     s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mc));
     s.fixed_view_mut::<3, 3>(3, 0).copy_from(&mc);
     s.fixed_view_mut::<3, 3>(3, 3).copy_from(io);
@@ -149,9 +149,12 @@ pub(crate) fn rigid_spatial_inertia<T: Lane>(com: &Vector3<f64>, mass: T, io: &M
 pub struct LaneModels<'a>(pub [&'a Model; LANES]);
 
 impl LaneModels<'_> {
+    /// `f` of each lane's model, as one pack. Written out lane by lane: `[T; N]::map` and
+    /// `std::array::from_fn` were left as calls in the AVX2 build (measured).
     #[inline(always)]
     fn lanes(&self, f: impl Fn(&Model) -> f64) -> F64x4 {
-        simba::simd::AutoSimd(self.0.map(f))
+        let m = &self.0;
+        simba::simd::AutoSimd([f(m[0]), f(m[1]), f(m[2]), f(m[3])])
     }
 }
 
@@ -166,8 +169,13 @@ impl Varying<F64x4> for LaneModels<'_> {
     }
     #[inline(always)]
     fn inertia_origin(&self, i: usize) -> Matrix3<F64x4> {
-        let io = self.0.map(|m| &m.inertia_origin[i]);
-        Matrix3::from_fn(|r, k| simba::simd::AutoSimd(io.map(|x| x[(r, k)])))
+        let mut io = zeros::<F64x4, 3, 3>();
+        for k in 0..3 {
+            for r in 0..3 {
+                io[(r, k)] = self.lanes(|m| m.inertia_origin[i][(r, k)]);
+            }
+        }
+        io
     }
     /// By [`rigid_spatial_inertia`], as `Model` forms it (the COM is shared).
     #[inline(always)]
@@ -186,12 +194,12 @@ impl Varying<F64x4> for LaneModels<'_> {
     }
     #[inline(always)]
     fn current(&self) -> Vector3<F64x4> {
-        Vector3::from_fn(|r, _| self.lanes(|m| m.current[r]))
+        Vector3::new(self.lanes(|m| m.current.x), self.lanes(|m| m.current.y), self.lanes(|m| m.current.z))
     }
     #[inline(always)]
     fn friction_levels(&self, i: usize) -> [F64x4; 4] {
-        let levels = self.0.map(|m| m.joints[i].friction.levels());
-        std::array::from_fn(|k| simba::simd::AutoSimd(levels.map(|l| l[k])))
+        let f = |k: usize| self.lanes(|m| m.joints[i].friction.levels()[k]);
+        [f(0), f(1), f(2), f(3)]
     }
 }
 
@@ -209,13 +217,13 @@ pub struct Pass {
 /// Rotation by angle `q` about the unit `axis` (Rodrigues), for any scalar.
 #[inline(always)]
 pub fn axis_rotation<T: Lane>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
-    let (s, co) = q.simd_sin_cos();
+    let (s, co) = sin_cos(q);
     let (o, z) = (T::one(), T::zero());
     if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
         return Matrix3::new(co, -s, z, s, co, z, z, z, o);
     }
     let k: Matrix3<T> = c33(&skew(axis));
-    Matrix3::identity() + k * s + mm(&k, &k) * (o - co)
+    identity::<T, 3>() + k * s + mm(&k, &k) * (o - co)
 }
 
 /// A x for fixed sizes, with the operations of nalgebra's `A * x` for f64 in their order (y =
@@ -235,11 +243,20 @@ pub(crate) fn mv<T: Lane, const R: usize, const C: usize>(a: &SMatrix<T, R, C>, 
 /// A B for fixed sizes, column by column as [`mv`] (nalgebra's order: the same bits).
 #[inline(always)]
 pub(crate) fn mm<T: Lane, const R: usize, const K: usize, const C: usize>(a: &SMatrix<T, R, K>, b: &SMatrix<T, K, C>) -> SMatrix<T, R, C> {
-    let mut out = SMatrix::<T, R, C>::zeros();
+    let mut out = zeros::<T, R, C>();
     for j in 0..C {
-        out.set_column(j, &mv(a, &b.column(j).into_owned()));
+        out.set_column(j, &mv(a, &column(b, j)));
     }
     out
+}
+
+/// a += b entry by entry (nalgebra's `+=`, the same sums, but always inlined: for packs of
+/// lanes it was left as a call in the AVX2 build, measured).
+#[inline(always)]
+fn acc<T: Lane, const R: usize, const C: usize>(a: &mut SMatrix<T, R, C>, b: &SMatrix<T, R, C>) {
+    for (x, y) in a.iter_mut().zip(b.iter()) {
+        *x += *y;
+    }
 }
 
 /// `a` where `cond`, else `b`, lane by lane (for one lane: `if cond { a } else { b }`).
@@ -262,9 +279,9 @@ pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
         ws.rotation[i] = if j.axis.x == 0.0 && j.axis.y == 0.0 && j.axis.z == 1.0 {
             // P·Rz(q) by columns, the zero and unit entries of Rz skipped: the same sums as the
             // full product, bit for bit.
-            let (s, co) = q[i].simd_sin_cos();
+            let (s, co) = sin_cos(q[i]);
             let (c0, c1) = (p.column(0), p.column(1));
-            Matrix3::from_columns(&[c0 * co + c1 * s, c1 * co - c0 * s, p.column(2).into_owned()])
+            Matrix3::from_columns(&[c0 * co + c1 * s, c1 * co - c0 * s, column(&p, 2)])
         } else {
             mm(&p, &axis_rotation(&j.axis, q[i]))
         };
@@ -312,7 +329,7 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
     joint_rotations(model, ws, q);
     // Forward recursion, eqs. (1)–(4): velocities and true accelerations of each frame; gravity
     // and current are carried into each link frame alongside.
-    let z3 = Vector3::<T>::zeros();
+    let z3: Vector3<T> = zeros();
     let (mut w_p, mut v_p, mut al_p, mut a_p) = (z3, z3, z3, z3);
     let (mut g_local, mut vc) = (c3::<T>(&model.gravity), pv.current());
     for i in 0..n {
@@ -454,9 +471,9 @@ fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, r: &Matrix3<T>, p: &Vect
     let cc = mm(&mm(r, &child.c), &rt);
     let p = c3::<T>(p);
     let pa_bt = skew_mul(&p, &a) + b.transpose();
-    parent.a += a;
-    parent.b += b - mul_skew(&a, &p);
-    parent.c += cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p);
+    acc(&mut parent.a, &a);
+    acc(&mut parent.b, &(b - mul_skew(&a, &p)));
+    acc(&mut parent.c, &(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
 }
 
 /// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
@@ -475,9 +492,9 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
         if model.effects.added_mass {
             // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
             let lam = Composite::of(&pv.added_mass_inertia(i));
-            ci.a += lam.a;
-            ci.b += lam.b;
-            ci.c += lam.c;
+            acc(&mut ci.a, &lam.a);
+            acc(&mut ci.b, &lam.b);
+            acc(&mut ci.c, &lam.c);
         }
         ws.composite[i] = ci;
     }
@@ -618,12 +635,12 @@ pub struct StepOut<T: Lane, const N: usize> {
 impl<T: Lane, const N: usize> Default for StepOut<T, N> {
     fn default() -> Self {
         StepOut {
-            q: SVector::zeros(),
-            qd: SVector::zeros(),
-            friction: SVector::zeros(),
-            qdd: SVector::zeros(),
-            bias: SVector::zeros(),
-            mass: SMatrix::zeros(),
+            q: zeros(),
+            qd: zeros(),
+            friction: zeros(),
+            qdd: zeros(),
+            bias: zeros(),
+            mass: zeros(),
         }
     }
 }
@@ -678,18 +695,18 @@ pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool, V: Varying<
     let model = pv.model();
     let h: T = c(model.dt);
     let no_friction = Effects { friction: false, ..model.effects };
-    let zeros = SVector::<T, N>::zeros();
+    let zero = zeros::<T, N, 1>();
     // n(q, q̇): Coriolis, net weight, drag, added-mass velocity terms (friction apart).
     let pass = Pass { effects: no_friction, gravity: true, separate: false };
     if FLAT {
-        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
         crba_body(pv, ws, out.mass.as_mut_slice());
     } else {
-        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
         crba_into(pv, ws, out.mass.as_mut_slice());
     }
-    let mut slope = SVector::<T, N>::zeros();
-    let mut rhs = SVector::<T, N>::zeros();
+    let mut slope = zeros::<T, N, 1>();
+    let mut rhs = zeros::<T, N, 1>();
     for i in 0..N {
         let (tf, s) = if model.effects.friction {
             model.joints[i].friction.torque_and_slope_with(pv.friction_levels(i), qd[i], kelvin)
@@ -724,10 +741,10 @@ pub fn forward_dynamics<T: Real, const N: usize>(
     mass: &mut SMatrix<T, N, N>,
     ddq: &mut SVector<T, N>,
 ) -> Result<()> {
-    let zeros = SVector::<T, N>::zeros();
+    let zero = zeros::<T, N, 1>();
     let pass = Pass { effects: model.effects, gravity: true, separate: false };
-    let mut nle = SVector::<T, N>::zeros();
-    rnea_into(model, ws, q.as_slice(), qd.as_slice(), zeros.as_slice(), kelvin, pass, nle.as_mut_slice(), None);
+    let mut nle = zeros::<T, N, 1>();
+    rnea_into(model, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, nle.as_mut_slice(), None);
     crba_into(model, ws, mass.as_mut_slice());
     *ddq = u - nle;
     spd_solve(mass, None, ddq)

@@ -6,7 +6,7 @@
 
 use crate::kernel::{self, Pass, Workspace};
 use crate::model::Model;
-use crate::scalar::{F64x4, LANES};
+use crate::scalar::{zeros, F64x4, LANES};
 use crate::sim::{pack_mode, PackMode};
 use nalgebra::{SMatrix, SVector};
 use simba::simd::AutoSimd;
@@ -51,10 +51,19 @@ pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowI
 fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
     // Missing lanes copy row 0 (computed, never written).
     let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
-    let gather = |pick: fn(RowIn<'_>) -> &[f64]| -> [F64x4; N] { std::array::from_fn(|i| AutoSimd(std::array::from_fn(|l| pick(row(l))[i]))) };
-    let q = gather(|r| r.0);
-    let v = if query == Query::MassMatrix { [AutoSimd([0.0; LANES]); N] } else { gather(|r| r.1) };
-    let a = if query == Query::MassMatrix { [AutoSimd([0.0; LANES]); N] } else { gather(|r| r.2) };
+    // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
+    // an inverse-dynamics pack).
+    let (mut q, mut v, mut a) = ([AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N]);
+    for l in 0..LANES {
+        let (rq, rv, ra) = row(l);
+        for i in 0..N {
+            q[i].0[l] = rq[i];
+            if query != Query::MassMatrix {
+                v[i].0[l] = rv[i];
+                a[i].0[l] = ra[i];
+            }
+        }
+    }
     let t = AutoSimd([temperature; LANES]);
     let width = query.width(N);
     let mut failed = [false; LANES];
@@ -83,7 +92,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             }
         }
         Query::MassMatrix => {
-            let mut m = SMatrix::<F64x4, N, N>::zeros();
+            let mut m = zeros::<F64x4, N, N>();
             crba(avx2, model, ws, &q, m.as_mut_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 for i in 0..N {
@@ -96,11 +105,11 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
         Query::ForwardDynamics => {
             // As crate::forward_dynamics: nle = rnea(q, q̇, 0) with every effect, M after its
             // rotations, then (M) q̈ = τ − nle by the same Cholesky.
-            let zeros = [AutoSimd([0.0; LANES]); N];
+            let zero = [AutoSimd([0.0; LANES]); N];
             let mut nle = [AutoSimd([0.0; LANES]); N];
             let pass = Pass { effects: model.effects, gravity: true, separate: false };
-            rnea(avx2, model, ws, &q, &v, &zeros, t, pass, &mut nle, None);
-            let mut m = SMatrix::<F64x4, N, N>::zeros();
+            rnea(avx2, model, ws, &q, &v, &zero, t, pass, &mut nle, None);
+            let mut m = zeros::<F64x4, N, N>();
             crba_after(avx2, model, ws, m.as_mut_slice());
             let mut rhs = SVector::<F64x4, N>::from_fn(|i, _| a[i] - nle[i]);
             let bad = solve(avx2, &m, &mut rhs);
@@ -157,8 +166,20 @@ unsafe fn rnea_avx2<const N: usize>(
 
 #[inline]
 fn crba<const N: usize>(avx2: bool, model: &Model, ws: &mut Workspace<F64x4>, q: &[F64x4; N], mass: &mut [F64x4]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: as above. The rotations too (their sin and cos are vectorised).
+        return unsafe { crba_with_rotations_avx2(model, ws, q, mass) };
+    }
     kernel::joint_rotations(model, ws, q);
     crba_after(avx2, model, ws, mass)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn crba_with_rotations_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, q: &[F64x4; N], mass: &mut [F64x4]) {
+    kernel::joint_rotations(model, ws, q);
+    kernel::crba_body(model, ws, mass)
 }
 
 #[inline]
