@@ -10,7 +10,6 @@ use crate::convert::Rows;
 use crate::errors::to_py;
 use pyo3::prelude::*;
 use rayon::prelude::*;
-use uwarm_core::error::check_vec;
 use uwarm_core::kernel::Workspace;
 use uwarm_core::pack::{self, Query, RowIn};
 use uwarm_core::scalar::{F64x4, LANES};
@@ -49,9 +48,9 @@ where
 
 /// [`run`] with rows taken [`LANES`] at a time as one pack of SIMD lanes
 /// ([`uwarm_core::pack::eval`], docs/model.md §7): the same results bit for bit, and the same
-/// errors (a pack with a refused row is computed row by row by `f`, as [`run`] does). `input(r)`
-/// gives row r's (q, q̇, q̈ or τ); `names` are their names for the row checks (`nargs` of them
-/// are checked). In SIMD mode "off", exactly [`run`].
+/// errors. `input(r)` gives row r's (q, q̇, q̈ or τ), read from [`crate::convert::Rows`], which
+/// has checked every entry (finite, dof per row, the row named in its error) before any row is
+/// computed, so no row of a pack is refused here. In SIMD mode "off", exactly [`run`].
 #[allow(clippy::too_many_arguments)]
 pub fn run_packed<'a, F, I>(
     py: Python<'_>,
@@ -61,8 +60,6 @@ pub fn run_packed<'a, F, I>(
     query: Query,
     temperature: f64,
     input: I,
-    names: [&str; 3],
-    nargs: usize,
     f: F,
 ) -> PyResult<Vec<f64>>
 where
@@ -80,10 +77,6 @@ where
     if rows == 0 || width == 0 {
         return Ok(out);
     }
-    let valid = |r: usize| -> bool {
-        let (q, v, a) = input(r);
-        [q, v, a].iter().zip(names).take(nargs).all(|(x, name)| check_vec(name, x, n).is_ok())
-    };
     let res: Vec<uwarm_core::Result<()>> = py.detach(|| {
         out.par_chunks_mut(CHUNK * width)
             .enumerate()
@@ -93,7 +86,7 @@ where
                     for (g, group) in chunk.chunks_mut(LANES * width).enumerate() {
                         let r0 = c * CHUNK + g * LANES;
                         let k = group.len() / width;
-                        if k > 1 && (r0..r0 + k).all(valid) {
+                        if k > 1 {
                             let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
                             let failed = pack::eval(model, ws, query, &ins[..k], temperature, group);
                             for (l, o) in group.chunks(width).enumerate() {

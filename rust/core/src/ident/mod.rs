@@ -35,6 +35,10 @@ use rand_distr::{Distribution, Normal};
 /// Rank tolerance of the pivoted QR relative to |r₁₁| (docs/model.md §10).
 pub const RANK_TOLERANCE: f64 = 1e-8;
 
+/// Relative margin by which a column's remaining norm² must exceed the current pivot's to
+/// displace it in the pivoted QR (near-ties go to the lower index; docs/model.md §10).
+pub const PIVOT_TIE: f64 = 1e-10;
+
 /// Sampled identification data along a trajectory: positions, velocities, accelerations and
 /// measured torques, each `samples × dof`, row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -154,7 +158,11 @@ pub fn stacked_regressor(kin: &Kinematics, data: &IdentData, stride: usize) -> D
 }
 
 /// Householder QR with column pivoting (Businger–Golub) of `a`: returns the column order
-/// (pivots) and |r_kk| along the diagonal of R. Deterministic; ties go to the lower index.
+/// (pivots) and |r_kk| along the diagonal of R. Deterministic; ties go to the lower index, and
+/// a column displaces the current pivot only if its remaining norm² is larger by more than
+/// [`PIVOT_TIE`] (relative): columns that are equal in exact arithmetic (ZZ₁ and I_motor₁ are
+/// both q̈₁) but computed by different operations differ in their last bits, and which one names
+/// the base parameter must not hang on those bits.
 pub fn pivoted_qr_diagonal(a: &DMatrix<f64>) -> (Vec<usize>, Vec<f64>) {
     let (m, n) = a.shape();
     let mut a = a.clone();
@@ -168,7 +176,7 @@ pub fn pivoted_qr_diagonal(a: &DMatrix<f64>) -> (Vec<usize>, Vec<f64>) {
         }
         let mut p = k;
         for j in k + 1..n {
-            if norms[j] > norms[p] {
+            if norms[j] > norms[p] * (1.0 + PIVOT_TIE) {
                 p = j;
             }
         }

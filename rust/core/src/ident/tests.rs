@@ -92,6 +92,30 @@ fn pivoted_qr_finds_the_rank_of_a_known_matrix() {
 }
 
 #[test]
+fn the_base_set_does_not_hang_on_last_bits() {
+    // docs/model.md §10: equal columns (ZZ₁ and I_motor₁ are both q̈₁) computed by different
+    // operations differ in their last bits; the base set (which of them names the parameter)
+    // must stay the same when every entry of Φ moves by an ulp or so.
+    let model = paper_model();
+    let data = generate_data(&model, &paper_identification_trajectory(), &DataOptions::default()).unwrap();
+    let kin = Kinematics::from_model(&model, IdentOptions::default().sign_epsilon);
+    let phi = stacked_regressor(&kin, &data, IdentOptions::default().stride);
+    let mut want = base_parameters(&phi);
+    want.sort();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+    for _ in 0..6 {
+        let moved = phi.map(|x| x * (1.0 + 4e-16 * rand::RngExt::random_range(&mut rng, -1.0..1.0)));
+        let mut got = base_parameters(&moved);
+        got.sort();
+        assert_eq!(got, want);
+    }
+    // The rotor inertia of joint 1 is represented by ZZ₁ (the lower index), as the docs say.
+    let rotor = |j: usize| j * PARAMS_PER_JOINT + 10;
+    assert!(!want.contains(&rotor(0)) && !want.contains(&rotor(1)));
+    assert!((2..6).all(|j| want.contains(&rotor(j))));
+}
+
+#[test]
 fn paper_identification_counts_and_validation() {
     let model = paper_model();
     let m = paper_identification(&model, None, 0).unwrap();
