@@ -4,7 +4,8 @@ For N rows of random (q, q̇, q̈ or τ) on the paper arm, each of ``inverse_dyn
 ``mass_matrix``, ``forward_dynamics`` and ``torque_breakdown`` is timed
 - as one batched call on (N, dof) arrays (Rust, GIL released, rayon over the rows), and
 - as the loop ``[arm.f(q[i], ...) for i in range(N)]`` over the same rows,
-and the results are checked equal bit for bit. Best of ``--repeat`` runs each.
+and the results are checked equal bit for bit. Best of ``--repeat`` runs of the loop and of
+five times as many of each (millisecond-long) batched call.
 
 Usage: python benchmarks/bench_batch_analysis.py [--rows 10000] [--repeat 5] [--json out.json]
 Target: the batch ≥ 20× the loop at N = 10⁴ (a benchmark, never a timed test). Record the
@@ -67,9 +68,11 @@ def main() -> None:
         else:
             same = np.array_equal(batch_out, np.array(loop_out))
         assert same, f"{name}: batch differs from the loop"
-        t_batch = best(lambda: f(*xs), args.repeat)
+        # A batched call takes milliseconds, so a pause of the second vCPU can spoil a few
+        # repeats: take the best of five times as many as the loop's.
+        t_batch = best(lambda: f(*xs), 5 * args.repeat)
         ua.simd_mode("off")
-        t_off = best(lambda: f(*xs), args.repeat)
+        t_off = best(lambda: f(*xs), 5 * args.repeat)
         ua.simd_mode(mode)
         t_loop = best(lambda: [f(*(x[i] for x in xs)) for i in range(rows)], max(1, args.repeat // 2))
         results[name] = {"loop_s": t_loop, "batch_s": t_batch, "batch_no_lanes_s": t_off, "speedup": t_loop / t_batch}
