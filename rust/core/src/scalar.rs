@@ -102,9 +102,9 @@ pub fn sin_cos_poly<T: Lane>(x: T) -> (T, T) {
     }
     let magic: T = c(MAGIC);
     let k = (x * c(std::f64::consts::FRAC_2_PI) + magic) - magic;
-    // Each k·part of 25 bits is exact (|k| < 2²⁸) and each difference but the last exact (the
-    // operands are within a factor 2), so r is within about an ulp of x − k π/2 even where it
-    // cancels to near 0 (the zeros of sin and cos).
+    // Each k·part of 25 bits is exact (|k| < 2²⁸). Where r cancels to near 0 (the zeros of sin
+    // and cos) each difference but the last is exact too (its operands are within a factor 2),
+    // so r is within about an ulp of x − k π/2 there as well.
     let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_4);
     let z = r * r;
     let ps = c::<T>(S[0]) + z * (c::<T>(S[1]) + z * (c::<T>(S[2]) + z * (c::<T>(S[3]) + z * (c::<T>(S[4]) + z * c::<T>(S[5])))));
