@@ -132,6 +132,16 @@ fn main() {
         time_sim_step(&mut sim, &hold, &q, &v, 200_000);
         return;
     }
+    if std::env::args().nth(1).as_deref() == Some("rnea") {
+        // One long run of the bias pass without drag, for a profiler.
+        let pass = Pass { effects: Effects { friction: false, drag: false, ..model.effects }, gravity: true, separate: false };
+        let (mut tau, z) = ([0.0; 6], [0.0; 6]);
+        time("rnea bias no drag (long)", 20 * n, || {
+            kernel::rnea_into(&*model, &mut ws, black_box(qs.as_slice()), vs.as_slice(), &z, 25.0, pass, &mut tau, None);
+            black_box(tau[0]);
+        });
+        return;
+    }
     time("semi_implicit", n, || {
         kernel::semi_implicit(&model, &mut ws, black_box(&qs), &vs, &u, 25.0, &mut out).unwrap();
         black_box(out.q[0]);
@@ -186,6 +196,34 @@ fn main() {
         let mut s = 0.0;
         for i in 0..6 {
             s += black_box(vs[i] / 0.02).tanh();
+        }
+        black_box(s);
+    });
+    time("powf_poly x6", n, || {
+        let mut s = 0.0;
+        for i in 0..6 {
+            s += uwarm_core::scalar::powf_poly(black_box(vs[i].abs()), 11.0 + i as f64 * 0.1);
+        }
+        black_box(s);
+    });
+    time("tanh_poly x6", n, || {
+        let mut s = 0.0;
+        for i in 0..6 {
+            s += uwarm_core::scalar::tanh_poly(black_box(vs[i] / 0.02));
+        }
+        black_box(s);
+    });
+    time("tanh_poly x6 (|x| < 0.5)", n, || {
+        let mut s = 0.0;
+        for i in 0..6 {
+            s += uwarm_core::scalar::tanh_poly(black_box(vs[i] * 0.3));
+        }
+        black_box(s);
+    });
+    time("tanh x6 (|x| < 0.5)", n, || {
+        let mut s = 0.0;
+        for i in 0..6 {
+            s += black_box(vs[i] * 0.3).tanh();
         }
         black_box(s);
     });

@@ -12,7 +12,8 @@
 //! `SimdRealField`, `SimdComplexField`, `Field`, `SimdValue`), num-traits (`Num`, `Signed`,
 //! `FromPrimitive`, …), approx and simba's `SubsetOf`/`SupersetOf`. Every elementary function
 //! follows the chain rule f(x + x′ε) = f(x) + f′(x) x′ ε ([`DualN::chain`]) with the real part
-//! computed by the f64 function itself (for sin and cos the kernel's, [`crate::scalar::sin_cos_poly`]),
+//! computed by the f64 function itself (for sin, cos, tanh and powf the kernel's:
+//! [`crate::scalar::sin_cos_poly`], [`crate::scalar::tanh_poly`], [`crate::scalar::powf_poly`]),
 //! so the real part of any computation equals the f64 computation bit for bit. Comparisons (`==`, `<`, `max`, …) look at the real part only, so
 //! dual code takes the same branches as f64 code (and the derivative of the branch taken).
 //! Piecewise-constant functions (`floor`, `round`, `signum`, …) have zero derivative; at a kink
@@ -702,10 +703,10 @@ impl<const W: usize> ComplexField for DualN<W> {
     fn cosh(self) -> Self {
         self.chain(self.re.cosh(), self.re.sinh())
     }
-    /// tanh′ = 1 − tanh².
+    /// tanh′ = 1 − tanh² (the real part by the kernel's [`crate::scalar::tanh_poly`]).
     #[inline]
     fn tanh(self) -> Self {
-        let t = self.re.tanh();
+        let t = crate::scalar::tanh_poly(self.re);
         self.chain(t, 1.0 - t * t)
     }
     /// asinh′ = 1/√(x² + 1).
@@ -776,7 +777,7 @@ impl<const W: usize> ComplexField for DualN<W> {
     /// at x = 0 (where x^n = 0 for n > 0).
     #[inline]
     fn powf(self, n: Self) -> Self {
-        let p = self.re.powf(n.re);
+        let p = crate::scalar::powf_poly(self.re, n.re);
         let dx = if n.re == 0.0 { 0.0 } else { n.re * self.re.powf(n.re - 1.0) };
         if n.is_constant() || n.eps.iter().all(|e| *e == 0.0) {
             return self.chain(p, dx);
@@ -944,7 +945,7 @@ mod tests {
     fn elementary_derivatives_match_closed_forms() {
         type F = (&'static str, fn(D1) -> D1, fn(f64) -> f64, fn(f64) -> f64);
         let fs: [F; 22] = [
-            ("tanh", |x| x.tanh(), f64::tanh, |x| 1.0 / x.cosh().powi(2)),
+            ("tanh", |x| x.tanh(), crate::scalar::tanh_poly, |x| 1.0 / x.cosh().powi(2)),
             ("sqrt", |x| x.sqrt(), f64::sqrt, |x| 0.5 / x.sqrt()),
             ("cbrt", |x| x.cbrt(), f64::cbrt, |x| x.powf(-2.0 / 3.0) / 3.0),
             ("sin", |x| x.sin(), |x| crate::scalar::sin_cos_poly(x).0, f64::cos),
@@ -987,7 +988,7 @@ mod tests {
     fn powf_both_partials() {
         for (x, n) in [(0.3, 2.5), (1.7, -0.4), (2.2, 1.0), (0.9, 0.0)] {
             let y = D2::variable(x, 0).powf(D2::variable(n, 1));
-            assert_eq!(y.re, x.powf(n));
+            assert_eq!(y.re, crate::scalar::powf_poly(x, n));
             let dx = if n == 0.0 { 0.0 } else { n * x.powf(n - 1.0) };
             assert!(close(y.eps()[0], dx, 1e-14), "d/dx {x}^{n}: {} vs {dx}", y.eps()[0]);
             assert!(close(y.eps()[1], x.powf(n) * x.ln(), 1e-14), "d/dn {x}^{n}");
@@ -1088,14 +1089,16 @@ mod tests {
     }
 
     /// A composite function written once for any RealField, its dual derivative against
-    /// central finite differences of its f64 instance (and the real part equal bit for bit).
+    /// central finite differences of its f64 instance (and the real part equal bit for bit;
+    /// sin, tanh and powf taken as the kernel takes them, [`crate::scalar`]).
     #[test]
     fn composite_matches_central_differences() {
+        use crate::scalar::{powf, sin_cos, tanh};
         fn f<T: RealField + Copy>(x: T, y: T) -> T {
             let two: T = nalgebra::convert(2.0);
             let half: T = nalgebra::convert(0.5);
-            let a = (x * y).sin() + (x / (y * y + two)).tanh() * x.exp();
-            let b = (x * x + y * y).sqrt().powf(half + y * half) - y.atan2(x + two);
+            let a = sin_cos(x * y).0 + tanh(x / (y * y + two)) * x.exp();
+            let b = powf((x * x + y * y).sqrt(), half + y * half) - y.atan2(x + two);
             let c = (x - y).abs().ln_1p() * ComplexField::cosh(y * half) + x.hypot(y).cbrt();
             a * b + c / (two + x.cos())
         }

@@ -122,7 +122,7 @@ impl Friction {
         let at_zero = xs.simd_le(zero);
         // The slope of x^δ at x = 0: unbounded (δ < 1), the scale (δ = 1) or 0 (δ > 1).
         let d_zero = || pick(delta.simd_lt(one), || c(f64::MAX.sqrt()), || pick(delta.simd_eq(one), || scale, || zero));
-        let p = pick(at_zero, || zero, || xs.simd_powf(delta));
+        let p = pick(at_zero, || zero, || crate::scalar::powf(xs, delta));
         let d = pick(at_zero, d_zero, || delta * p / xs * scale);
         // C¹ linear continuation above `linear_above`.
         (pick(below, || p, || p + d * (speed - lin)), d)
@@ -156,7 +156,7 @@ impl Friction {
         let (g, dg) = self.shape(speed, delta);
         let level = fc + fv * g;
         let eps: T = c(self.epsilon);
-        let t = (qd / eps).simd_tanh();
+        let t = crate::scalar::tanh(qd / eps);
         let sech2 = T::one() - t * t;
         let tau = level * t;
         // d/dq̇ [level(|q̇|) tanh(q̇/ε)] = fv g'(|q̇|) sgn(q̇) tanh + level sech²/ε

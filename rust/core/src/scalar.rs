@@ -21,9 +21,9 @@ pub trait Lane: SimdRealField + Copy + 'static {}
 impl<T: SimdRealField + Copy + 'static> Lane for T {}
 
 /// Four f64 lanes, one env each (simba's `AutoSimd<[f64; 4]>`). Arithmetic is lane-wise IEEE
-/// (vectorised by the compiler); `tanh`, `powf` and `sqrt` call the f64 functions lane by lane,
-/// and the kernel's sin and cos ([`sin_cos`]) are the same operations for one value and for each
-/// lane, so every lane equals the f64 path bit for bit.
+/// (vectorised by the compiler); `sqrt` is IEEE, and the kernel's sin, cos ([`sin_cos`]), tanh
+/// ([`tanh`]) and powf ([`powf`]) are the same operations for one value and for each lane, so
+/// every lane equals the f64 path bit for bit.
 pub type F64x4 = simba::simd::AutoF64x4;
 
 /// Lanes of a pack.
@@ -126,6 +126,176 @@ pub fn sin_cos_poly<T: Lane>(x: T) -> (T, T) {
         co = co.select(small, cl);
     }
     (s, co)
+}
+
+/// x^y as the kernel takes it (the friction law's |q̇|^δ, eq. (17)): for `f64` and packs of
+/// lanes by [`powf_poly`] (the same operations in every lane, as [`sin_cos`]); for dual numbers
+/// by their own `powf` (whose real part is `powf_poly`).
+#[inline(always)]
+pub fn powf<T: Lane>(x: T, y: T) -> T {
+    if is_f64_or_pack::<T>() {
+        powf_poly(x, y)
+    } else {
+        x.simd_powf(y)
+    }
+}
+
+/// tanh x as the kernel takes it (the friction law's sgn_ε, eq. (14)): [`tanh_poly`] for `f64`
+/// and packs, the dual numbers' own `tanh` (real part `tanh_poly`) for them.
+#[inline(always)]
+pub fn tanh<T: Lane>(x: T) -> T {
+    if is_f64_or_pack::<T>() {
+        tanh_poly(x)
+    } else {
+        x.simd_tanh()
+    }
+}
+
+#[inline(always)]
+fn is_f64_or_pack<T: 'static>() -> bool {
+    use std::any::TypeId;
+    TypeId::of::<T>() == TypeId::of::<f64>() || TypeId::of::<T>() == TypeId::of::<F64x4>()
+}
+
+/// `f` on the IEEE bits of each lane of `x` (`T` is `f64` or [`F64x4`]; written out lane by
+/// lane, so the AVX2 build does it with integer vector instructions).
+#[inline(always)]
+fn map_bits<T: Lane>(x: T, f: impl Fn(u64) -> u64) -> T {
+    use std::any::TypeId;
+    if TypeId::of::<T>() == TypeId::of::<f64>() {
+        // SAFETY: T is f64 (checked above), so this copies an f64 into an f64.
+        let v: f64 = unsafe { std::mem::transmute_copy(&x) };
+        let r = f64::from_bits(f(v.to_bits()));
+        unsafe { std::mem::transmute_copy(&r) }
+    } else if TypeId::of::<T>() == TypeId::of::<F64x4>() {
+        // SAFETY: T is F64x4 (checked above).
+        let v: F64x4 = unsafe { std::mem::transmute_copy(&x) };
+        let b = |l: usize| f64::from_bits(f(v.0[l].to_bits()));
+        let r = F64x4::from([b(0), b(1), b(2), b(3)]);
+        unsafe { std::mem::transmute_copy(&r) }
+    } else {
+        unreachable!("map_bits is only called for f64 and F64x4")
+    }
+}
+
+/// 1.5·2⁵²: (y + MAGIC) − MAGIC rounds y to the nearest integer (ties to even), |y| < 2⁵¹; the
+/// low bits of y + MAGIC then hold that integer in two's complement.
+const MAGIC: f64 = 6755399441055744.0;
+/// ln 2 in two parts (fdlibm), the first with 32 trailing zero bits, so that k·LN2_HI is exact
+/// for |k| < 2²⁰.
+const LN2_HI: f64 = 6.93147180369123816490e-01;
+const LN2_LO: f64 = 1.90821492927058770002e-10;
+
+#[path = "scalar_tables.rs"]
+mod tables;
+
+/// A table entry per lane, chosen by the bits of that lane of `x`.
+#[inline(always)]
+fn lookup<T: Lane, const K: usize>(x: T, table: &'static [f64; K], index: impl Fn(u64) -> usize) -> T {
+    map_bits(x, |b| table[index(b) % K].to_bits())
+}
+
+/// The table-driven reduction of eʸ: y = (32 e + j) ln2/32 + r with |r| ≤ ln2/64 (k = 32 e + j
+/// rounded from 32 y/ln 2, r = hi − lo with ln2/32 in two parts so that k·hi is exact), and
+/// eʳ − 1 by its Taylor series to r⁶ (the next term is below 4e-18). Returns (2^e, 2^(j/32) as
+/// hi + lo from [`tables`], eʳ − 1).
+#[inline(always)]
+fn exp_parts<T: Lane>(y: T) -> (T, T, T, T) {
+    let magic: T = c(MAGIC);
+    let mb = MAGIC.to_bits();
+    let kb = y * c(32.0 * std::f64::consts::LOG2_E) + magic;
+    let k = kb - magic;
+    let r = (y - k * c(LN2_HI / 32.0)) - k * c(LN2_LO / 32.0);
+    let r2 = r * r;
+    let (c2, c3, c4, c5, c6) = (0.5, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0);
+    let p = r + r2 * ((c::<T>(c2) + r * c(c3)) + r2 * ((c::<T>(c4) + r * c(c5)) + r2 * c(c6)));
+    // The low bits of kb hold k (two's complement): j = k mod 32, e = ⌊k/32⌋.
+    let scale = map_bits(kb, |b| (((b.wrapping_sub(mb) as i64) >> 5) + 1023).wrapping_shl(52) as u64);
+    let t_hi = lookup(kb, &tables::EXP2_HI, |b| (b & 31) as usize);
+    let t_lo = lookup(kb, &tables::EXP2_LO, |b| (b & 31) as usize);
+    (scale, t_hi, t_lo, p)
+}
+
+/// eʸ for |y| ≤ 708 (a normal result): 2^e (T_j + T_j (eʳ − 1)) with T_j = 2^(j/32) in two
+/// parts, [`exp_parts`]. Within about an ulp; only +, −, ×, table loads and exponent bits.
+#[inline(always)]
+fn exp_core<T: Lane>(y: T) -> T {
+    let (scale, t_hi, t_lo, p) = exp_parts(y);
+    scale * (t_hi + (t_lo + t_hi * p))
+}
+
+/// eʸ − 1 for −44 ≤ y ≤ 0: (2^e T_hi − 1) + 2^e (T_lo + T_hi (eʳ − 1)), which is eʳ − 1 itself
+/// for |y| ≤ ln2/64 (j = e = 0), so the relative accuracy holds as y → 0; 2^e T_hi − 1 is exact
+/// where 2^e T_hi ≥ ½ (Sterbenz) and |eʸ − 1| ≥ ½ where it is not; 2^e is normal for
+/// y ≥ −44.
+#[inline(always)]
+fn expm1_core<T: Lane>(y: T) -> T {
+    let (scale, t_hi, t_lo, p) = exp_parts(y);
+    (scale * t_hi - T::one()) + scale * (t_lo + t_hi * p)
+}
+
+/// ln x for normal positive finite x, to an absolute error of about an ulp of ln x (what x^y
+/// needs): x = 2^e m with m ∈ [1, 2) from the bits, c = 1 + (i + ½)/64 the centre of m's
+/// 64th (m with its mantissa cut after 6 bits and a half added), r = (m − c)/c with m − c exact
+/// (|r| < 1/128), ln x = e ln 2 + ln c + ln(1 + r), ln c from [`tables`], ln(1 + r) by its series
+/// to r⁷ (the next term is below 3e-18).
+#[inline(always)]
+fn ln_core<T: Lane>(x: T) -> T {
+    let magic: T = c(MAGIC);
+    let mb = MAGIC.to_bits();
+    // The exponent as a float: the biased exponent's bits added to MAGIC's, then MAGIC taken off.
+    let e = (map_bits(x, |b| (b >> 52).wrapping_add(mb)) - magic) - c(1023.0);
+    let m = map_bits(x, |b| (b & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let centre = map_bits(x, |b| (b & 0x000f_c000_0000_0000) | 0x3ff0_2000_0000_0000);
+    let index = |b: u64| ((b >> 46) & 63) as usize;
+    let r = (m - centre) * lookup(x, &tables::INV_C, index);
+    let r2 = r * r;
+    let (c2, c3, c4, c5, c6, c7) = (-0.5, 1.0 / 3.0, -0.25, 0.2, -1.0 / 6.0, 1.0 / 7.0);
+    let p = r + r2 * ((c::<T>(c2) + r * c(c3)) + r2 * ((c::<T>(c4) + r * c(c5)) + r2 * (c::<T>(c6) + r * c(c7))));
+    let hi = e * c(LN2_HI) + lookup(x, &tables::LN_C_HI, index);
+    let lo = e * c(LN2_LO) + lookup(x, &tables::LN_C_LO, index) + p;
+    hi + lo
+}
+
+/// x^y = e^{y ln x} by the table-driven [`ln_core`] and [`exp_core`], written over the scalar
+/// ([`sin_cos_poly`]'s way: the same bits for one value and for each lane; docs/model.md §7).
+/// Where x is not a normal positive finite number, y is not finite or |y ln x| > 708 (a result
+/// that over- or underflows), libm, lane by lane. Within 1e-12 relative of libm where the result
+/// is normal (measured 1.8e-13; the error of e^{y ln x} grows with |y ln x|; tested:
+/// `pow_and_tanh_poly_match_libm`).
+#[inline(always)]
+pub fn powf_poly<T: Lane>(x: T, y: T) -> T {
+    let normal = x.simd_ge(c(f64::MIN_POSITIVE)) & x.simd_le(c(f64::MAX)) & y.simd_abs().simd_le(c(f64::MAX));
+    if normal.none() {
+        return x.simd_powf(y);
+    }
+    // The rejected lanes compute on 1 (finite, no exception) and take libm's below.
+    let xs = x.select(normal, T::one());
+    let ys = y.select(normal, T::zero());
+    let a = ys * ln_core(xs);
+    let ok = normal & a.simd_abs().simd_le(c(708.0));
+    let p = exp_core(a.select(ok, T::zero()));
+    if ok.all() {
+        p
+    } else {
+        p.select(ok, x.simd_powf(y))
+    }
+}
+
+/// tanh x = −t/(t + 2) with t = e^{−2|x|} − 1 ([`expm1_core`], accurate as x → 0; no
+/// cancellation for large |x|, where t → −1), |x| clamped at 22 (where tanh is 1 in double),
+/// the sign of x copied, NaN kept: no libm, the same bits for one value and for each lane.
+/// Within 1e-15 relative of libm (tested: `pow_and_tanh_poly_match_libm`).
+#[inline(always)]
+pub fn tanh_poly<T: Lane>(x: T) -> T {
+    let a = x.simd_abs();
+    let t = pick(a.simd_gt(c(22.0)), T::one, || {
+        let em = expm1_core(c::<T>(-2.0) * a.simd_min(c(22.0)));
+        -em / (em + c(2.0))
+    });
+    // |t| with the sign of x; NaN stays NaN (a NaN fails every comparison above).
+    let t = t.simd_abs().simd_copysign(x);
+    t.select(x.simd_eq(x), x)
 }
 
 /// The zero matrix (any fixed size, vectors included), from an array. nalgebra's `zeros()`
@@ -266,5 +436,88 @@ mod tests {
         }
         // sin(±0) = +0 (libm keeps the sign of a zero; nothing here depends on it).
         assert_eq!(sin_cos_poly(-0.0f64), (0.0, 1.0));
+    }
+
+    /// Whether a and b are the same bits (or both NaN).
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    /// Each lane of a pack of `x`-lanes equals the f64 function on that lane, bit for bit.
+    fn check_lanes(xs: [f64; 4], ys: [f64; 4]) {
+        let p = powf_poly(F64x4::from(xs), F64x4::from(ys));
+        let t = tanh_poly(F64x4::from(xs));
+        for l in 0..4 {
+            assert!(same(p.0[l], powf_poly(xs[l], ys[l])), "powf lane {l} of {xs:?}^{ys:?}");
+            assert!(same(t.0[l], tanh_poly(xs[l])), "tanh lane {l} of {xs:?}");
+        }
+    }
+
+    /// docs/model.md §7: powf within 1e-12 relative of libm (the bound) wherever the
+    /// result is a normal number, and tanh within 1e-15, on random arguments of every scale (the
+    /// friction law's |q̇|^δ with δ up to 20 included) and at the branch points; libm's result
+    /// outside the covered range; each lane of mixed packs equal to the f64 function.
+    #[test]
+    fn pow_and_tanh_poly_match_libm() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let rel = |a: f64, b: f64| if same(a, b) { 0.0 } else { (a - b).abs() / b.abs() };
+        let (mut worst_pow, mut worst_tanh, mut worst_friction) = ((0.0, 0.0, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0));
+        for i in 0..300_000 {
+            let x = 10f64.powf(rng.random_range(-300.0..300.0) * if i % 2 == 0 { 1.0 } else { 0.01 });
+            let y = rng.random_range(-1.0..1.0) * 10f64.powf(rng.random_range(-3.0..1.5));
+            let (p, l) = (powf_poly(x, y), x.powf(y));
+            if l.is_normal() {
+                let e = rel(p, l);
+                if e > worst_pow.0 {
+                    worst_pow = (e, x, y);
+                }
+            } else {
+                assert!(same(p, l), "{x}^{y}: {p} vs libm {l} (not a normal result: libm's)");
+            }
+            // The friction law's range: |q̇| from 1e-6 to 2 rad/s, δ from 0 to 20.
+            let (v, d) = (10f64.powf(rng.random_range(-6.0..0.31)), rng.random_range(0.0..20.0));
+            let e = rel(powf_poly(v, d), v.powf(d));
+            if e > worst_friction.0 {
+                worst_friction = (e, v, d);
+            }
+            let t = rng.random_range(-1.0..1.0) * 10f64.powf(rng.random_range(-12.0..1.6));
+            let e = rel(tanh_poly(t), t.tanh());
+            if e > worst_tanh.0 {
+                worst_tanh = (e, t);
+            }
+            if i % 1000 == 0 {
+                check_lanes([x, 0.0, t.abs(), 1.0], [y, 2.5, 15.2, y]);
+                check_lanes([t, -t, 2.0 * t, 0.5], [0.5, y, -y, 1e300]);
+            }
+        }
+        // The branch point of tanh (22) and the edges of the exp reduction's intervals (2|x| at
+        // odd multiples of ln2/64, where k steps), ulp by ulp.
+        let edges = (0..40).map(|k| (2 * k + 1) as f64 * std::f64::consts::LN_2 / 256.0);
+        for x0 in edges.chain([22.0, 0.5493061443340548]) {
+            for d in -50i64..=50 {
+                let t = f64::from_bits((x0.to_bits() as i64 + d) as u64);
+                for t in [t, -t] {
+                    let e = rel(tanh_poly(t), t.tanh());
+                    if e > worst_tanh.0 {
+                        worst_tanh = (e, t);
+                    }
+                }
+            }
+        }
+        eprintln!("worst relative difference from libm: powf {:e} at {:e}^{:e}, tanh {:e} at {:e}", worst_pow.0, worst_pow.1, worst_pow.2, worst_tanh.0, worst_tanh.1);
+        eprintln!("powf on the friction law's range: {:e} at {:e}^{:e}", worst_friction.0, worst_friction.1, worst_friction.2);
+        assert!(worst_pow.0 <= 1e-12, "{worst_pow:?}");
+        assert!(worst_friction.0 <= 1e-13, "{worst_friction:?}");
+        assert!(worst_tanh.0 <= 1e-15, "{worst_tanh:?}");
+        // Exact where libm is exact on the friction law's inputs at rest and at 1 rad/s.
+        assert_eq!(powf_poly(1.0, 11.75), 1.0);
+        assert_eq!(powf_poly(2.0, 0.0), 1.0);
+        // Edge cases are libm's.
+        for (x, y) in [(0.0, 2.5), (0.0, 0.0), (-2.0, 3.0), (-2.0, 0.5), (f64::INFINITY, 2.0), (f64::NAN, 1.0), (2.0, f64::NAN), (1e-310, 0.5), (10.0, 400.0), (0.1, 400.0)] {
+            assert!(same(powf_poly(x, y), x.powf(y)), "{x}^{y}");
+        }
+        for x in [0.0, -0.0, 1e-320, 30.0, -30.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            assert!(same(tanh_poly(x), x.tanh()), "tanh {x}");
+        }
     }
 }
