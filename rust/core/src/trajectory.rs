@@ -89,23 +89,33 @@ impl FourierTrajectory {
         Self::table2(2.5, [0.0; 6])
     }
 
-    /// Reference position, velocity and acceleration at time t (s), written into the slices.
+    /// Reference position, velocity and acceleration at time t (s), written into the slices:
+    /// eq. (29) and its derivatives. The harmonics' sin jωt and cos jωt come from sin ωt and
+    /// cos ωt ([`crate::scalar::sin_cos_poly`]) by the angle-addition recurrence (an ulp or so
+    /// per harmonic), and 1/(jω) is taken once per harmonic: one sin/cos and one division per
+    /// call instead of one per harmonic and one per harmonic and joint (docs/performance.md).
     #[inline]
     pub fn eval_into(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         let n = self.dof;
-        q[..n].copy_from_slice(&self.q_init);
-        qd[..n].fill(0.0);
-        qdd[..n].fill(0.0);
+        let (q, qd, qdd) = (&mut q[..n], &mut qd[..n], &mut qdd[..n]);
+        q.copy_from_slice(&self.q_init);
+        qd.fill(0.0);
+        qdd.fill(0.0);
+        let w = self.base_frequency;
+        let (s1, c1) = crate::scalar::sin_cos_poly(w * t);
+        let (mut s, mut c) = (s1, c1);
         for j in 0..self.harmonics {
-            let wj = self.base_frequency * (j + 1) as f64;
-            // The kernel's sin and cos (within 1e-15 of libm, docs/model.md §7), which is cheaper.
-            let (s, c) = crate::scalar::sin_cos_poly(wj * t);
+            let wj = w * (j + 1) as f64;
+            let inv = 1.0 / wj;
+            let (a, b) = (&self.a[j * n..(j + 1) * n], &self.b[j * n..(j + 1) * n]);
             for i in 0..n {
-                let (a, b) = (self.a[j * n + i], self.b[j * n + i]);
-                q[i] += (a * s - b * c) / wj;
-                qd[i] += a * c + b * s;
-                qdd[i] += wj * (b * c - a * s);
+                let x = a[i] * s - b[i] * c;
+                q[i] += x * inv;
+                qd[i] += a[i] * c + b[i] * s;
+                qdd[i] -= wj * x;
             }
+            // sin (j+1)ωt and cos (j+1)ωt.
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
         }
     }
 
