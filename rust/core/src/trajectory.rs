@@ -147,6 +147,38 @@ mod tests {
         }
     }
 
+    /// Eq. (29) summed term by term with libm's sin and cos of jωt (the independent reference
+    /// of the recurrence in `eval_into`), for 40 harmonics up to t = 1000 s.
+    #[test]
+    fn recurrence_matches_the_direct_sum() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (h, n) = (40, 3);
+        let a: Vec<f64> = (0..h * n).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let b: Vec<f64> = (0..h * n).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let tr = FourierTrajectory::new(a.clone(), b.clone(), vec![0.3, -0.2, 0.1], 0.7).unwrap();
+        let mut worst = 0.0f64;
+        for k in 0..2000 {
+            let t = k as f64 * 0.5;
+            let (q, qd, qdd) = tr.eval(t);
+            for i in 0..n {
+                let (mut rq, mut rv, mut ra) = (tr.q_init[i], 0.0, 0.0);
+                for j in 0..h {
+                    let wj = 0.7 * (j + 1) as f64;
+                    let (s, c) = (wj * t).sin_cos();
+                    let (aj, bj) = (a[j * n + i], b[j * n + i]);
+                    rq += (aj * s - bj * c) / wj;
+                    rv += aj * c + bj * s;
+                    ra += wj * (bj * c - aj * s);
+                }
+                worst = worst.max((q[i] - rq).abs()).max((qd[i] - rv).abs()).max((qdd[i] - ra).abs() / 28.0);
+            }
+        }
+        // The recurrence loses about an ulp per harmonic and the angles jωt reach 2.8e4 rad.
+        eprintln!("worst difference from the direct sum: {worst:e}");
+        assert!(worst < 1e-11, "{worst:e}");
+    }
+
     #[test]
     fn excitation_peaks_are_as_model_md_says() {
         // docs/model.md §9: peak |q̇| ≈ 0.5 rad/s, |q̈| ≤ 1.2 rad/s² at κ = 1; ≈ 1.36 rad/s at κ = 2.5.
