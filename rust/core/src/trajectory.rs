@@ -89,23 +89,33 @@ impl FourierTrajectory {
         Self::table2(2.5, [0.0; 6])
     }
 
-    /// Reference position, velocity and acceleration at time t (s), written into the slices.
+    /// Reference position, velocity and acceleration at time t (s), written into the slices:
+    /// eq. (29) and its derivatives. The harmonics' sin jωt and cos jωt come from sin ωt and
+    /// cos ωt ([`crate::scalar::sin_cos_poly`]) by the angle-addition recurrence (an ulp or so
+    /// per harmonic), and 1/(jω) is taken once per harmonic: one sin/cos and one division per
+    /// call instead of one per harmonic and one per harmonic and joint (docs/performance.md).
     #[inline]
     pub fn eval_into(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         let n = self.dof;
-        q[..n].copy_from_slice(&self.q_init);
-        qd[..n].fill(0.0);
-        qdd[..n].fill(0.0);
+        let (q, qd, qdd) = (&mut q[..n], &mut qd[..n], &mut qdd[..n]);
+        q.copy_from_slice(&self.q_init);
+        qd.fill(0.0);
+        qdd.fill(0.0);
+        let w = self.base_frequency;
+        let (s1, c1) = crate::scalar::sin_cos_poly(w * t);
+        let (mut s, mut c) = (s1, c1);
         for j in 0..self.harmonics {
-            let wj = self.base_frequency * (j + 1) as f64;
-            // The kernel's sin and cos (within 1e-15 of libm, docs/model.md §7), which is cheaper.
-            let (s, c) = crate::scalar::sin_cos_poly(wj * t);
+            let wj = w * (j + 1) as f64;
+            let inv = 1.0 / wj;
+            let (a, b) = (&self.a[j * n..(j + 1) * n], &self.b[j * n..(j + 1) * n]);
             for i in 0..n {
-                let (a, b) = (self.a[j * n + i], self.b[j * n + i]);
-                q[i] += (a * s - b * c) / wj;
-                qd[i] += a * c + b * s;
-                qdd[i] += wj * (b * c - a * s);
+                let x = a[i] * s - b[i] * c;
+                q[i] += x * inv;
+                qd[i] += a[i] * c + b[i] * s;
+                qdd[i] -= wj * x;
             }
+            // sin (j+1)ωt and cos (j+1)ωt.
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
         }
     }
 
@@ -135,6 +145,38 @@ mod tests {
                 assert!(((qdp[i] - qdm[i]) / (2.0 * h) - qdd[i]).abs() < 1e-7);
             }
         }
+    }
+
+    /// Eq. (29) summed term by term with libm's sin and cos of jωt (the independent reference
+    /// of the recurrence in `eval_into`), for 40 harmonics up to t = 1000 s.
+    #[test]
+    fn recurrence_matches_the_direct_sum() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (h, n) = (40, 3);
+        let a: Vec<f64> = (0..h * n).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let b: Vec<f64> = (0..h * n).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let tr = FourierTrajectory::new(a.clone(), b.clone(), vec![0.3, -0.2, 0.1], 0.7).unwrap();
+        let mut worst = 0.0f64;
+        for k in 0..2000 {
+            let t = k as f64 * 0.5;
+            let (q, qd, qdd) = tr.eval(t);
+            for i in 0..n {
+                let (mut rq, mut rv, mut ra) = (tr.q_init[i], 0.0, 0.0);
+                for j in 0..h {
+                    let wj = 0.7 * (j + 1) as f64;
+                    let (s, c) = (wj * t).sin_cos();
+                    let (aj, bj) = (a[j * n + i], b[j * n + i]);
+                    rq += (aj * s - bj * c) / wj;
+                    rv += aj * c + bj * s;
+                    ra += wj * (bj * c - aj * s);
+                }
+                worst = worst.max((q[i] - rq).abs()).max((qd[i] - rv).abs()).max((qdd[i] - ra).abs() / 28.0);
+            }
+        }
+        // The recurrence loses about an ulp per harmonic and the angles jωt reach 2.8e4 rad.
+        eprintln!("worst difference from the direct sum: {worst:e}");
+        assert!(worst < 1e-11, "{worst:e}");
     }
 
     #[test]
