@@ -526,3 +526,30 @@ def test_record_video_rejects_a_bad_frame_rate():
     with pytest.raises(errors.InvalidParameterError, match="fps"):
         RecordVideo(env, "unused", fps=0)
     env.close()
+
+
+def test_float32_actions_contiguous_or_strided_step_alike_and_info_dicts_are_fresh():
+    # A contiguous float32 action is read directly, a strided one by the general path: the same
+    # episode, bit for bit. Each step's info is a new dict (the keys come from a template): what a
+    # caller adds to one does not reach the next, and the keys keep their documented order.
+    a_env, b_env = gym.make("UnderwaterArm-v0"), gym.make("UnderwaterArm-v0")
+    a_env.reset(seed=5)
+    b_env.reset(seed=5)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        act = rng.uniform(-1, 1, 6).astype(np.float32)
+        strided = np.repeat(act, 2)[::2]
+        assert not strided.flags.c_contiguous
+        oa, ra, _, _, ia = a_env.step(act)
+        ob, rb, _, _, ib = b_env.step(strided)
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb and list(ia) == list(ib) == ["tracking_error", "tau", "disturbance_torque", "friction_torque", "reward_tracking", "reward_effort"]
+        ia["mine"] = 1
+        ia["tau"][:] = np.nan
+    _, _, _, _, info = a_env.step(np.zeros(6, np.float32))
+    assert "mine" not in info and np.all(np.isfinite(info["tau"]))
+    with pytest.raises(errors.UnderwaterArmError, match="action"):
+        a_env.step(np.zeros(5, np.float32))
+    env = gym.make("UnderwaterArm-v0", hydrodynamic_info=True)
+    env.reset(seed=5)
+    assert "hydrodynamic_torque" in env.step(np.zeros(6, np.float32))[4]

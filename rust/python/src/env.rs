@@ -456,9 +456,25 @@ fn hydro_flag(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<bool> {
     }
 }
 
-fn info_dict<'py>(py: Python<'py>, i: &uwarm_envs::StepInfo, hydro: bool) -> PyResult<Bound<'py, PyDict>> {
-    // Interned keys: no key string is made (allocated, hashed) per step.
-    let d = PyDict::new(py);
+fn info_dict<'py>(py: Python<'py>, template: &mut Option<(bool, Py<PyDict>)>, i: &uwarm_envs::StepInfo, hydro: bool) -> PyResult<Bound<'py, PyDict>> {
+    // A copy of a template holding the keys (interned, in their order): CPython copies a small
+    // dict's key table as it is, so no key is hashed, inserted or resized per step; only the
+    // values are set.
+    if template.as_ref().is_none_or(|(h, _)| *h != hydro) {
+        let t = PyDict::new(py);
+        let none = py.None();
+        t.set_item(pyo3::intern!(py, "tracking_error"), &none)?;
+        t.set_item(pyo3::intern!(py, "tau"), &none)?;
+        t.set_item(pyo3::intern!(py, "disturbance_torque"), &none)?;
+        t.set_item(pyo3::intern!(py, "friction_torque"), &none)?;
+        if hydro {
+            t.set_item(pyo3::intern!(py, "hydrodynamic_torque"), &none)?;
+        }
+        t.set_item(pyo3::intern!(py, "reward_tracking"), &none)?;
+        t.set_item(pyo3::intern!(py, "reward_effort"), &none)?;
+        *template = Some((hydro, t.unbind()));
+    }
+    let d = template.as_ref().expect("made above").1.bind(py).copy()?;
     d.set_item(pyo3::intern!(py, "tracking_error"), PyArray1::from_slice(py, &i.tracking_error))?;
     d.set_item(pyo3::intern!(py, "tau"), PyArray1::from_slice(py, &i.tau))?;
     d.set_item(pyo3::intern!(py, "disturbance_torque"), PyArray1::from_slice(py, &i.disturbance_torque))?;
@@ -474,15 +490,18 @@ fn info_dict<'py>(py: Python<'py>, i: &uwarm_envs::StepInfo, hydro: bool) -> PyR
 /// Read a 1-D action of `n` floats (float64 or float32 numpy arrays on the fast path).
 fn read_action(obj: &Bound<'_, PyAny>, n: usize, buf: &mut convert::Buf) -> PyResult<()> {
     if let Ok(arr) = obj.cast::<PyArray1<f32>>() {
-        let ro = arr.readonly();
-        let s = ro.as_array();
-        if s.len() != n {
-            return Err(to_py(core::Error::SizeMismatch { name: "action".into(), expected: n, got: s.len() }));
+        // SAFETY: as in `convert::read_into`: the values are copied out at once with the GIL
+        // held, skipping the dynamic borrow bookkeeping of `readonly()`; a contiguous array
+        // only (a strided one takes the general path).
+        if let Ok(s) = unsafe { arr.as_slice() } {
+            if s.len() != n {
+                return Err(to_py(core::Error::SizeMismatch { name: "action".into(), expected: n, got: s.len() }));
+            }
+            for (b, x) in buf.iter_mut().zip(s.iter()) {
+                *b = *x as f64;
+            }
+            return core::error::check_finite("action", &buf[..n]).map_err(to_py);
         }
-        for (b, x) in buf.iter_mut().zip(s.iter()) {
-            *b = *x as f64;
-        }
-        return core::error::check_finite("action", &buf[..n]).map_err(to_py);
     }
     if let Ok(arr) = obj.cast::<numpy::PyUntypedArray>() {
         if arr.ndim() != 1 {
@@ -501,6 +520,9 @@ fn read_action(obj: &Bound<'_, PyAny>, n: usize, buf: &mut convert::Buf) -> PyRe
 pub struct _Env {
     env: Env,
     obs: Vec<f64>,
+    /// The info dict's keys, made on the first step ([`info_dict`]), with the hydrodynamic
+    /// flag they were made for.
+    info_template: Option<(bool, Py<PyDict>)>,
 }
 
 #[pymethods]
@@ -510,7 +532,7 @@ impl _Env {
     fn new(model: &Bound<'_, ArmModel>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let env = make_env(model, kwargs)?;
         let obs = vec![0.0; env.obs_dim()];
-        Ok(_Env { env, obs })
+        Ok(_Env { env, obs, info_template: None })
     }
     /// Start an episode (seed None: the next seed of the chain) and return obs₀.
     #[pyo3(signature = (seed = None, trajectory = None))]
@@ -527,7 +549,7 @@ impl _Env {
         read_action(action, n, &mut a)?;
         let r = self.env.step(&a[..n], &mut self.obs).map_err(to_py)?;
         let obs = PyArray1::from_slice(py, &self.obs);
-        let info = info_dict(py, &self.env.info, self.env.compute_hydrodynamics)?;
+        let info = info_dict(py, &mut self.info_template, &self.env.info, self.env.compute_hydrodynamics)?;
         (obs, r.reward, r.terminated, r.truncated, info).into_pyobject(py)
     }
     /// The running state as bytes (simulator state, RNG streams, time, temperature,
