@@ -14,7 +14,6 @@ from .._core import _Env
 from ._util import capture_state, core_kwargs, reset_trajectory, resolve_model, restore_state
 from .video import frame_stride
 
-_ACTION_KINDS = "fiu"
 
 
 class UnderwaterArmEnv(gym.Env, EzPickle):
@@ -216,10 +215,8 @@ class UnderwaterArmEnv(gym.Env, EzPickle):
         return obs, {}
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        if isinstance(action, np.ndarray) and action.dtype.kind not in _ACTION_KINDS:
-            raise errors.InvalidParameterError(
-                f"action dtype = {action.dtype}: expected a float (or integer) array of shape ({self.dof},)"
-            )
+        # The core refuses an action that is not a float or integer array of dof values
+        # (InvalidParameterError naming its dtype, InputTypeError, SizeMismatchError).
         out = self._core.step(action)
         self._last_obs = out[0]
         self._steps_since_reset += 1

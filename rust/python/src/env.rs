@@ -6,7 +6,7 @@
 use crate::convert::{self, short_repr};
 use crate::errors::{invalid, to_py};
 use crate::{schedule_arg, ArmModel, Disturbance, FourierTrajectory};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use std::sync::Arc;
@@ -504,6 +504,15 @@ fn read_action(obj: &Bound<'_, PyAny>, n: usize, buf: &mut convert::Buf) -> PyRe
         }
     }
     if let Ok(arr) = obj.cast::<numpy::PyUntypedArray>() {
+        // A numpy action must hold floats or integers (not bools, complex numbers or objects).
+        let dtype = arr.dtype();
+        if !matches!(dtype.kind(), b'f' | b'i' | b'u') {
+            return Err(to_py(core::Error::InvalidParameter {
+                name: "action dtype".into(),
+                value: dtype.str().map(|s| s.to_string()).unwrap_or_default(),
+                expected: format!("a float (or integer) array of shape ({n},)"),
+            }));
+        }
         if arr.ndim() != 1 {
             return Err(to_py(core::Error::InvalidParameter {
                 name: "action".into(),
