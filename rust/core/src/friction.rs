@@ -120,10 +120,17 @@ impl Friction {
         let x = pick(below, || speed, || lin);
         let xs = x * scale;
         let at_zero = xs.simd_le(zero);
+        // The closures are always inlined: left as calls, they were compiled without the AVX2
+        // features of the pack functions they serve (measured: a tenth of an inverse-dynamics pack).
+        let p = pick(at_zero, || zero, #[inline(always)] || crate::scalar::powf(xs, delta));
         // The slope of x^δ at x = 0: unbounded (δ < 1), the scale (δ = 1) or 0 (δ > 1).
-        let d_zero = || pick(delta.simd_lt(one), || c(f64::MAX.sqrt()), || pick(delta.simd_eq(one), || scale, || zero));
-        let p = pick(at_zero, || zero, || crate::scalar::powf(xs, delta));
-        let d = pick(at_zero, d_zero, || delta * p / xs * scale);
+        let d = pick(
+            at_zero,
+            #[inline(always)]
+            || pick(delta.simd_lt(one), || c(f64::MAX.sqrt()), || pick(delta.simd_eq(one), || scale, || zero)),
+            #[inline(always)]
+            || delta * p / xs * scale,
+        );
         // C¹ linear continuation above `linear_above`.
         (pick(below, || p, || p + d * (speed - lin)), d)
     }

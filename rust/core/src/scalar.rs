@@ -289,7 +289,8 @@ pub fn powf_poly<T: Lane>(x: T, y: T) -> T {
 #[inline(always)]
 pub fn tanh_poly<T: Lane>(x: T) -> T {
     let a = x.simd_abs();
-    let t = pick(a.simd_gt(c(22.0)), T::one, || {
+    // Always inlined (a call would be compiled without the AVX2 features of a pack's caller).
+    let t = pick(a.simd_gt(c(22.0)), T::one, #[inline(always)] || {
         let em = expm1_core(c::<T>(-2.0) * a.simd_min(c(22.0)));
         -em / (em + c(2.0))
     });
