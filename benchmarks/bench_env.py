@@ -20,6 +20,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -109,38 +110,51 @@ def cpu_split(num_envs: int, steps: int, repeats: int = 3) -> dict[str, float]:
         sim.rollout(taus)
         return (time.process_time() - c) / len(taus)
 
-    physics = _best(phys_once, repeats)
     actions = np.random.default_rng(0).uniform(-0.05, 0.05, (num_envs, 6))
+    mode = ua.simd_mode()
 
-    def rust_only(**kw) -> float:
+    def ready(**kw):
         venv = batch(num_envs, 1, **kw)
         venv.reset(seed=0)
         venv._core.bench_steps(actions, 5)
+        return venv
 
-        def once() -> float:
-            c = time.process_time()
-            venv._core.bench_steps(actions, steps)
-            return (time.process_time() - c) / (steps * num_envs)
+    plain, hydro, boundary = ready(), ready(hydrodynamic_info=True), ready()
 
-        return _best(once, repeats)
+    def rust_once(venv) -> float:
+        c = time.process_time()
+        venv._core.bench_steps(actions, steps)
+        return (time.process_time() - c) / (steps * num_envs)
 
-    mode = ua.simd_mode()
-    ua.simd_mode("off")
-    rust_off = rust_only()
-    ua.simd_mode(mode)
-    rust = rust_only()
-    rust_hydro = rust_only(hydrodynamic_info=True)
-    packed = physics - (rust_off - rust)
-    venv = batch(num_envs, 1)
-    venv.reset(seed=0)
+    def off_once() -> float:
+        ua.simd_mode("off")
+        try:
+            return rust_once(plain)
+        finally:
+            ua.simd_mode(mode)
 
     def py_once() -> float:
         c = time.process_time()
         for _ in range(steps):
-            venv.step(actions)
+            boundary.step(actions)
         return (time.process_time() - c) / (steps * num_envs)
 
-    python = _best(py_once, repeats)
+    # The parts are differences of timings, so the timings alternate repeat by repeat (a pause of
+    # the host then spoils one repeat of each, not one timing's every repeat); best of each.
+    timings = {"physics": phys_once, "rust_off": off_once, "rust": lambda: rust_once(plain),
+               "rust_hydro": lambda: rust_once(hydro), "python": py_once}
+    best = {k: float("inf") for k in timings}
+    for _ in range(repeats):
+        for k, fn in timings.items():
+            best[k] = min(best[k], fn())
+    physics, rust_off, rust, rust_hydro, python = (best[k] for k in timings)
+    packed = physics - (rust_off - rust)
+    parts = {"physics": packed, "observation_reward": rust - packed, "info_hydrodynamic_opt_in": rust_hydro - rust,
+             "python_boundary": python - rust}
+    for k, v in parts.items():
+        if v < 0:
+            print(f"warning: the split's part {k} came out negative ({v * 1e6:.3f} µs): the machine was not steady "
+                  "during the split; rerun it", file=sys.stderr)
     return {
         "physics_one_env_at_a_time": physics * 1e6,
         "physics": packed * 1e6,
