@@ -3,49 +3,40 @@
 double. Run: python3 scripts/gen_scalar_tables.py > rust/core/src/scalar_tables.rs
 """
 from decimal import Decimal, getcontext
+
 getcontext().prec = 60
-def dbl(d):  # nearest double to a Decimal
-    return float(d)  # Python's float(Decimal) rounds correctly
-def r(x): return repr(x)
+
+
+def dbl(d: Decimal) -> float:
+    """The nearest double to d (Python's float(Decimal) rounds correctly)."""
+    return float(d)
+
+
+def split(x: Decimal) -> tuple[float, float]:
+    """x as hi + lo: hi the nearest double, lo the nearest double to the remainder."""
+    hi = dbl(x)
+    return hi, dbl(x - Decimal(hi))
+
+
+def table(name: str, doc: str, values: list[float]) -> None:
+    print(f"/// {doc}")
+    print(f"pub(super) const {name}: [f64; {len(values)}] = [")
+    for v in values:
+        print(f"    {v!r},")
+    print("];")
+
+
 print("//! Tables of [`super::exp_core`] and [`super::ln_core`], written by")
 print("//! `scripts/gen_scalar_tables.py` (60-digit decimal arithmetic, each entry the nearest double).")
 print()
-N=32
+N, M = 32, 64
 ln2 = Decimal(2).ln()
-print("/// 2^(j/32), j = 0..32, rounded.")
-print("pub(super) const EXP2_HI: [f64; 32] = [")
-for j in range(N):
-    t = (Decimal(j)/N*ln2).exp()
-    hi = dbl(t); lo = dbl(t - Decimal(hi))
-    print(f"    {r(hi)},")
-print("];")
-print("/// 2^(j/32) − EXP2_HI[j], rounded.")
-print("pub(super) const EXP2_LO: [f64; 32] = [")
-for j in range(N):
-    t = (Decimal(j)/N*ln2).exp()
-    hi = dbl(t); lo = dbl(t - Decimal(hi))
-    print(f"    {r(lo)},")
-print("];")
-M=64
-cs=[]; 
-print("/// ln c_i, c_i = 1 + (i + ½)/64, rounded.")
-print("pub(super) const LN_C_HI: [f64; 64] = [")
-for i in range(M):
-    c = 1 + (Decimal(i)+Decimal("0.5"))/M
-    assert dbl(c) == float(c) and Decimal(float(c)) == c
-    l = c.ln(); hi = dbl(l)
-    print(f"    {r(hi)},")
-print("];")
-print("/// ln c_i − LN_C_HI[i], rounded.")
-print("pub(super) const LN_C_LO: [f64; 64] = [")
-for i in range(M):
-    c = 1 + (Decimal(i)+Decimal("0.5"))/M
-    l = c.ln(); hi = dbl(l); lo = dbl(l-Decimal(hi))
-    print(f"    {r(lo)},")
-print("];")
-print("/// 1/c_i, rounded.")
-print("pub(super) const INV_C: [f64; 64] = [")
-for i in range(M):
-    c = 1 + (Decimal(i)+Decimal("0.5"))/M
-    print(f"    {r(dbl(1/c))},")
-print("];")
+exp2 = [split((Decimal(j) / N * ln2).exp()) for j in range(N)]
+table("EXP2_HI", "2^(j/32), j = 0..32, rounded.", [hi for hi, _ in exp2])
+table("EXP2_LO", "2^(j/32) − EXP2_HI[j], rounded.", [lo for _, lo in exp2])
+cs = [1 + (Decimal(i) + Decimal("0.5")) / M for i in range(M)]
+assert all(Decimal(float(c)) == c for c in cs)  # every c_i is a double exactly
+ln_c = [split(c.ln()) for c in cs]
+table("LN_C_HI", "ln c_i, c_i = 1 + (i + ½)/64, rounded.", [hi for hi, _ in ln_c])
+table("LN_C_LO", "ln c_i − LN_C_HI[i], rounded.", [lo for _, lo in ln_c])
+table("INV_C", "1/c_i, rounded.", [dbl(1 / c) for c in cs])
