@@ -15,7 +15,6 @@ from ._util import capture_state, core_kwargs, reset_trajectory, resolve_model, 
 from .video import frame_stride
 
 
-
 class UnderwaterArmEnv(gym.Env, EzPickle):
     r"""
     ## Description

@@ -457,24 +457,13 @@ fn hydro_flag(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<bool> {
 }
 
 fn info_dict<'py>(py: Python<'py>, template: &mut Option<(bool, Py<PyDict>)>, i: &uwarm_envs::StepInfo, hydro: bool) -> PyResult<Bound<'py, PyDict>> {
-    // A copy of a template holding the keys (interned, in their order): CPython copies a small
-    // dict's key table as it is, so no key is hashed, inserted or resized per step; only the
-    // values are set.
-    if template.as_ref().is_none_or(|(h, _)| *h != hydro) {
-        let t = PyDict::new(py);
-        let none = py.None();
-        t.set_item(pyo3::intern!(py, "tracking_error"), &none)?;
-        t.set_item(pyo3::intern!(py, "tau"), &none)?;
-        t.set_item(pyo3::intern!(py, "disturbance_torque"), &none)?;
-        t.set_item(pyo3::intern!(py, "friction_torque"), &none)?;
-        if hydro {
-            t.set_item(pyo3::intern!(py, "hydrodynamic_torque"), &none)?;
-        }
-        t.set_item(pyo3::intern!(py, "reward_tracking"), &none)?;
-        t.set_item(pyo3::intern!(py, "reward_effort"), &none)?;
-        *template = Some((hydro, t.unbind()));
-    }
-    let d = template.as_ref().expect("made above").1.bind(py).copy()?;
+    // From the second step on, a copy of the first step's dict, whose values are all replaced:
+    // CPython copies a small dict's key table as it is, so no key is hashed, inserted or resized
+    // per step (the keys are interned, in their order).
+    let d = match template {
+        Some((h, t)) if *h == hydro => t.bind(py).copy()?,
+        _ => PyDict::new(py),
+    };
     d.set_item(pyo3::intern!(py, "tracking_error"), PyArray1::from_slice(py, &i.tracking_error))?;
     d.set_item(pyo3::intern!(py, "tau"), PyArray1::from_slice(py, &i.tau))?;
     d.set_item(pyo3::intern!(py, "disturbance_torque"), PyArray1::from_slice(py, &i.disturbance_torque))?;
@@ -484,6 +473,9 @@ fn info_dict<'py>(py: Python<'py>, template: &mut Option<(bool, Py<PyDict>)>, i:
     }
     d.set_item(pyo3::intern!(py, "reward_tracking"), i.reward_tracking)?;
     d.set_item(pyo3::intern!(py, "reward_effort"), i.reward_effort)?;
+    if template.as_ref().is_none_or(|(h, _)| *h != hydro) {
+        *template = Some((hydro, d.copy()?.unbind()));
+    }
     Ok(d)
 }
 
@@ -529,8 +521,8 @@ fn read_action(obj: &Bound<'_, PyAny>, n: usize, buf: &mut convert::Buf) -> PyRe
 pub struct _Env {
     env: Env,
     obs: Vec<f64>,
-    /// The info dict's keys, made on the first step ([`info_dict`]), with the hydrodynamic
-    /// flag they were made for.
+    /// A copy of the first step's info dict, whose keys later steps reuse ([`info_dict`]), with
+    /// the hydrodynamic flag it was made for.
     info_template: Option<(bool, Py<PyDict>)>,
 }
 
