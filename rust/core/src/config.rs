@@ -267,6 +267,24 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
 
+/// Rx(α) of a modified-DH row (docs/model.md §1–§2). For α an exact multiple of π/2 (0, ±π/2,
+/// ±π: the f64 nearest to it, as written `1.5707963267948966`) the entries are exactly 0 and ±1,
+/// which is what the table means (libm's cos(π/2) is 6.1e-17): such a placement is a signed
+/// permutation, whose zeros the kernel skips (docs/model.md §7).
+pub fn dh_rotation(alpha: f64) -> Matrix3<f64> {
+    let k = (alpha / std::f64::consts::FRAC_PI_2).round();
+    if k.abs() <= 2.0 && k * std::f64::consts::FRAC_PI_2 == alpha {
+        let (s, c) = match k as i64 {
+            0 => (0.0, 1.0),
+            1 => (1.0, 0.0),
+            -1 => (-1.0, 0.0),
+            _ => (0.0, -1.0),
+        };
+        return Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c);
+    }
+    Rotation3::from_axis_angle(&Vector3::x_axis(), alpha).into_inner()
+}
+
 /// Rotation of URDF roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll).
 pub fn rpy_rotation(rpy: [f64; 3]) -> Matrix3<f64> {
     Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).into_inner()
@@ -405,7 +423,7 @@ fn build(spec: ArmFile, file: &str) -> Result<Model> {
         let (rot, trans) = match (&j.dh, &j.origin) {
             (Some(dh), None) => {
                 // Modified DH, docs/model.md §1–§2: Rx(α_{i−1}) Tx(a_{i−1}) then Tz(d_i) along the new z.
-                let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), dh.alpha).into_inner();
+                let rx = dh_rotation(dh.alpha);
                 (rx, Vector3::new(dh.a, 0.0, 0.0) + rx * Vector3::new(0.0, 0.0, dh.d))
             }
             (None, Some(o)) => (rpy_rotation(o.rpy), v3(o.xyz)),
@@ -522,6 +540,21 @@ pub const PAPER_ARM_TOML: &str = include_str!("../data/paper_arm.toml");
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dh_rotation_is_exact_at_quarter_turns_and_libm_elsewhere() {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let libm = |a: f64| Rotation3::from_axis_angle(&Vector3::x_axis(), a).into_inner();
+        for (alpha, c, s) in [(0.0, 1.0, 0.0), (FRAC_PI_2, 0.0, 1.0), (-FRAC_PI_2, 0.0, -1.0), (PI, -1.0, 0.0), (-PI, -1.0, 0.0)] {
+            let r = dh_rotation(alpha);
+            assert_eq!(r, Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c), "α = {alpha}");
+            // What libm gives, to its rounding of cos(π/2) = 6.1e-17 and sin(π) = 1.2e-16.
+            assert!((r - libm(alpha)).amax() < 2e-16, "α = {alpha}");
+        }
+        for alpha in [0.3, -1.2, 1.5707963267948968, 2.0, 3.0 * FRAC_PI_2] {
+            assert_eq!(dh_rotation(alpha), libm(alpha), "α = {alpha}");
+        }
+    }
 
     const ONE: &str = "[[joint]]\ndh = { alpha = 0.0, a = 0.0, d = 0.0 }\nfriction = { coulomb = [1.0, 0.0], viscous = [0.1, 0.0], exponent = [1.0, 0.0] }\n[joint.link]\nmass = 1.0\ncom = [0.1, 0.0, 0.0]\ninertia = [0.01, 0, 0, 0.01, 0, 0.01]\n";
 

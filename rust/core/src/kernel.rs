@@ -271,6 +271,103 @@ fn keep_where<T: Lane>(cond: T::SimdBool, a: Vector3<T>, b: Vector3<T>) -> Vecto
     }
 }
 
+/// Where joint i's rotation ^{i−1}R_i = P Rz(q) has its zeros (docs/model.md §7, sparse joint
+/// rotations): `Some(z)` if the axis is z and the placement P is a signed permutation (every
+/// entry exactly 0 or ±1, one ±1 per row and column; a modified-DH α of 0, ±90° or 180°). Then
+/// row z of R is (0, 0, ±1) and the other rows are (±cos, ±sin, 0) or (±sin, ±cos, 0).
+pub(crate) fn sparse_row(j: &crate::model::Joint) -> Option<u8> {
+    if !(j.axis.x == 0.0 && j.axis.y == 0.0 && j.axis.z == 1.0) {
+        return None;
+    }
+    let p = &j.placement_rotation;
+    let unit = |v: f64| v == 1.0 || v == -1.0;
+    if p.iter().any(|&v| !(v == 0.0 || unit(v))) {
+        return None;
+    }
+    let ones = |it: &mut dyn Iterator<Item = f64>| it.filter(|v| unit(*v)).count() == 1;
+    if !(0..3).all(|i| ones(&mut p.row(i).iter().copied()) && ones(&mut p.column(i).iter().copied())) {
+        return None;
+    }
+    (0..3u8).find(|&i| p[(i as usize, 2)] != 0.0)
+}
+
+/// The two rows of a sparse rotation other than row Z, in order.
+#[inline(always)]
+const fn other_rows<const Z: usize>() -> (usize, usize) {
+    match Z {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    }
+}
+
+/// R x for a rotation with [`sparse_row`] Z: [`mv`]'s products and sums without its products
+/// by the zero entries, so the same values (a zero may differ in sign).
+#[inline(always)]
+fn rot_mv_z<T: Lane, const Z: usize>(r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
+    let row = |i: usize| if i == Z { r[(i, 2)] * x[2] } else { r[(i, 1)] * x[1] + r[(i, 0)] * x[0] };
+    Vector3::new(row(0), row(1), row(2))
+}
+
+/// Rᵀ x for a rotation with [`sparse_row`] Z (as [`rot_mv_z`]).
+#[inline(always)]
+fn rot_tr_mv_z<T: Lane, const Z: usize>(r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
+    let (a, b) = other_rows::<Z>();
+    Vector3::new(r[(a, 0)] * x[a] + r[(b, 0)] * x[b], r[(a, 1)] * x[a] + r[(b, 1)] * x[b], r[(Z, 2)] * x[Z])
+}
+
+/// R X Rᵀ for a rotation with [`sparse_row`] Z: `mm(mm(R, X), Rᵀ)` without the products by
+/// zero entries (as [`rot_mv_z`]).
+#[inline(always)]
+fn rot_congruence_z<T: Lane, const Z: usize>(r: &Matrix3<T>, x: &Matrix3<T>) -> Matrix3<T> {
+    let mut y = zeros::<T, 3, 3>();
+    for k in 0..3 {
+        for i in 0..3 {
+            y[(i, k)] = if i == Z { r[(i, 2)] * x[(2, k)] } else { r[(i, 1)] * x[(1, k)] + r[(i, 0)] * x[(0, k)] };
+        }
+    }
+    let mut out = zeros::<T, 3, 3>();
+    for j in 0..3 {
+        for i in 0..3 {
+            out[(i, j)] = if j == Z { r[(j, 2)] * y[(i, 2)] } else { r[(j, 1)] * y[(i, 1)] + r[(j, 0)] * y[(i, 0)] };
+        }
+    }
+    out
+}
+
+/// R x for joint rotation `r` with [`sparse_row`] `sp` (dense [`mv`] for `None`).
+#[inline(always)]
+pub(crate) fn rot_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
+    match sp {
+        Some(0) => rot_mv_z::<T, 0>(r, x),
+        Some(1) => rot_mv_z::<T, 1>(r, x),
+        Some(2) => rot_mv_z::<T, 2>(r, x),
+        _ => mv(r, x),
+    }
+}
+
+/// Rᵀ x for joint rotation `r` with [`sparse_row`] `sp` (nalgebra's `tr_mul` for `None`).
+#[inline(always)]
+pub(crate) fn rot_tr_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
+    match sp {
+        Some(0) => rot_tr_mv_z::<T, 0>(r, x),
+        Some(1) => rot_tr_mv_z::<T, 1>(r, x),
+        Some(2) => rot_tr_mv_z::<T, 2>(r, x),
+        _ => r.tr_mul(x),
+    }
+}
+
+/// R X Rᵀ for joint rotation `r` with [`sparse_row`] `sp` (`mm(mm(R, X), Rᵀ)` for `None`).
+#[inline(always)]
+fn rot_congruence<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Matrix3<T>) -> Matrix3<T> {
+    match sp {
+        Some(0) => rot_congruence_z::<T, 0>(r, x),
+        Some(1) => rot_congruence_z::<T, 1>(r, x),
+        Some(2) => rot_congruence_z::<T, 2>(r, x),
+        _ => mm(&mm(r, x), &r.transpose()),
+    }
+}
+
 /// ^{i−1}R_i for every joint into `ws.rotation`.
 #[inline(always)]
 pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
@@ -337,16 +434,27 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
         // ^{i−1}R_iᵀ x as Rᵀx (tr_mul: the same sums as transpose() * x, bit for bit, without
         // the transposed copy or gemv's α·, β· products — which cost for dual numbers).
         let r = &ws.rotation[i];
+        let sp = model.sparse_rows[i];
         let p = c3::<T>(&j.placement_translation);
         let axis = c3::<T>(&j.axis);
-        let wq = axis * v[i];
-        let w_in = r.tr_mul(&w_p);
-        let w = w_in + wq;
-        let vel = r.tr_mul(&(v_p + w_p.cross(&p)));
-        let al = r.tr_mul(&al_p) + w_in.cross(&wq) + axis * a[i];
-        let acc = r.tr_mul(&(a_p + al_p.cross(&p) + w_p.cross(&w_p.cross(&p))));
-        g_local = r.tr_mul(&g_local);
-        vc = r.tr_mul(&vc);
+        let w_in = rot_tr_mv(sp, r, &w_p);
+        let vel = rot_tr_mv(sp, r, &(v_p + w_p.cross(&p)));
+        let (w, al) = if model.z_axes[i] {
+            // Axis z: w_in + z q̇, w_in × (z q̇) = (w_y q̇, −w_x q̇, 0) and + z q̈ without their
+            // products by zero (the same values; a zero may differ in sign).
+            let (mut w, mut al) = (w_in, rot_tr_mv(sp, r, &al_p));
+            w.z += v[i];
+            al.x += w_in.y * v[i];
+            al.y += -(w_in.x * v[i]);
+            al.z += a[i];
+            (w, al)
+        } else {
+            let wq = axis * v[i];
+            (w_in + wq, rot_tr_mv(sp, r, &al_p) + w_in.cross(&wq) + axis * a[i])
+        };
+        let acc = rot_tr_mv(sp, r, &(a_p + al_p.cross(&p) + w_p.cross(&w_p.cross(&p))));
+        g_local = rot_tr_mv(sp, r, &g_local);
+        vc = rot_tr_mv(sp, r, &vc);
         (w_p, v_p, al_p, a_p) = (w, vel, al, acc);
         // Loads the joints must supply for link i, eqs. (5)–(8), (18)–(24).
         let l = &model.links[i];
@@ -419,10 +527,11 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
     // Backward recursion, eqs. (9)–(11): forces to the parent, torque = axis · moment.
     for i in (0..n.saturating_sub(1)).rev() {
         let r = ws.rotation[i + 1];
+        let sp = model.sparse_rows[i + 1];
         let p = c3::<T>(&model.joints[i + 1].placement_translation);
         for e in 0..slots {
-            let fc = mv(&r, &ws.force[i + 1][e]);
-            let mc = mv(&r, &ws.moment[i + 1][e]) + p.cross(&fc);
+            let fc = rot_mv(sp, &r, &ws.force[i + 1][e]);
+            let mc = rot_mv(sp, &r, &ws.moment[i + 1][e]) + p.cross(&fc);
             ws.force[i][e] += fc;
             ws.moment[i][e] += mc;
         }
@@ -433,7 +542,8 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
         // Rotor inertia diag(I_motor) q̈, eqs. (13), (33); friction, eq. (14).
         let rotor = c::<T>(j.armature) * a[i];
         let fric = if eff.friction { j.friction.torque_with(pv.friction_levels(i), v[i], temperature) } else { T::zero() };
-        let tq = |e: usize| axis.dot(&ws.moment[i][e]);
+        let z = model.z_axes[i];
+        let tq = |e: usize| if z { ws.moment[i][e].z } else { axis.dot(&ws.moment[i][e]) };
         if pass.separate {
             let (rb, bu, dr, ad) = (tq(RIGID), tq(BUOY), tq(DRAG), tq(ADDED));
             if let Some(p) = parts.as_deref_mut() {
@@ -464,11 +574,10 @@ fn mul_skew<T: Lane>(m: &Matrix3<T>, p: &Vector3<T>) -> Matrix3<T> {
 /// Congruence X_iᵀ I X_i: a (linear, angular) spatial inertia of frame i expressed in its
 /// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent; added to `parent`.
 #[inline(always)]
-fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, r: &Matrix3<T>, p: &Vector3<f64>, parent: &mut Composite<T>) {
-    let rt = r.transpose();
-    let a = mm(&mm(r, &child.a), &rt);
-    let b = mm(&mm(r, &child.b), &rt);
-    let cc = mm(&mm(r, &child.c), &rt);
+fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, sp: Option<u8>, r: &Matrix3<T>, p: &Vector3<f64>, parent: &mut Composite<T>) {
+    let a = rot_congruence(sp, r, &child.a);
+    let b = rot_congruence(sp, r, &child.b);
+    let cc = rot_congruence(sp, r, &child.c);
     let p = c3::<T>(p);
     let pa_bt = skew_mul(&p, &a) + b.transpose();
     acc(&mut parent.a, &a);
@@ -500,21 +609,22 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
     }
     for i in (1..n).rev() {
         let child = ws.composite[i];
-        add_inertia_to_parent(&child, &ws.rotation[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
+        add_inertia_to_parent(&child, model.sparse_rows[i], &ws.rotation[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
     }
     for i in 0..n {
         let axis = c3::<T>(&model.joints[i].axis);
         let ic = &ws.composite[i];
-        let mut f = mv(&ic.b, &axis);
-        let mut m = mv(&ic.c, &axis);
+        // For axis z, column 2 and entry z: mv and dot without their products by zero.
+        let dot = |k: usize, m: &Vector3<T>| if model.z_axes[k] { m.z } else { c3::<T>(&model.joints[k].axis).dot(m) };
+        let (mut f, mut m) = if model.z_axes[i] { (column(&ic.b, 2), column(&ic.c, 2)) } else { (mv(&ic.b, &axis), mv(&ic.c, &axis)) };
         // Rotor inertia on the diagonal, eqs. (13), (33).
-        mass[i + i * n] = axis.dot(&m) + c::<T>(model.joints[i].armature);
+        mass[i + i * n] = dot(i, &m) + c::<T>(model.joints[i].armature);
         for j in (1..=i).rev() {
-            let r = ws.rotation[j];
-            let fp = mv(&r, &f);
-            m = mv(&r, &m) + c3::<T>(&model.joints[j].placement_translation).cross(&fp);
+            let (r, sp) = (ws.rotation[j], model.sparse_rows[j]);
+            let fp = rot_mv(sp, &r, &f);
+            m = rot_mv(sp, &r, &m) + c3::<T>(&model.joints[j].placement_translation).cross(&fp);
             f = fp;
-            let mji = c3::<T>(&model.joints[j - 1].axis).dot(&m);
+            let mji = dot(j - 1, &m);
             mass[(j - 1) + i * n] = mji;
             mass[i + (j - 1) * n] = mji;
         }
@@ -797,6 +907,91 @@ mod tests {
             same_as_nalgebra::<10>(&seed, shift);
             same_as_nalgebra::<11>(&seed, shift);
             same_as_nalgebra::<12>(&seed, shift);
+        }
+    }
+
+    /// The 24 rotations among the signed permutation matrices.
+    fn signed_permutation_rotations() -> Vec<Matrix3<f64>> {
+        let mut out = vec![];
+        for perm in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+            for signs in 0..8 {
+                let m = Matrix3::from_fn(|i, j| if perm[i] == j { if signs >> i & 1 == 1 { -1.0 } else { 1.0 } } else { 0.0 });
+                if m.determinant() == 1.0 {
+                    out.push(m);
+                }
+            }
+        }
+        out
+    }
+
+    /// The paper arm with placement rotations `rots` (its DH rotations if empty), rebuilt by
+    /// `Model::new`, and the same model told to take every product densely.
+    fn sparse_and_dense(rots: &[Matrix3<f64>]) -> (Model, Model) {
+        let p = crate::paper_model();
+        let mut joints = p.joints.clone();
+        for (j, r) in joints.iter_mut().zip(rots) {
+            j.placement_rotation = *r;
+        }
+        let m = Model::new(p.name.clone(), joints, p.links.clone(), p.gravity, p.water_density, p.current, p.dt, p.gauss_points).unwrap();
+        let mut dense = m.clone();
+        dense.sparse_rows = vec![None; m.dof()];
+        dense.z_axes = vec![false; m.dof()];
+        (m, dense)
+    }
+
+    #[test]
+    fn sparse_rotations_are_found_where_they_are() {
+        let (paper, _) = sparse_and_dense(&[]);
+        // Modified DH with α = 0 or 90°: every joint (docs/model.md §7, sparse joint rotations).
+        assert!(paper.sparse_rows.iter().all(|s| s.is_some()) && paper.z_axes.iter().all(|z| *z), "{:?}", paper.sparse_rows);
+        for r in signed_permutation_rotations() {
+            let (m, _) = sparse_and_dense(&[r]);
+            let z = (0..3).find(|&i| r[(i, 2)] != 0.0).unwrap() as u8;
+            assert_eq!(m.sparse_rows[0], Some(z));
+        }
+        // A general rotation, a tilted axis: dense.
+        let mut j = paper.joints[0].clone();
+        j.placement_rotation = crate::config::rpy_rotation([0.1, 0.0, 0.0]);
+        assert_eq!(sparse_row(&j), None);
+        let mut j = paper.joints[0].clone();
+        j.axis = Vector3::new(0.0, 0.6, 0.8);
+        assert_eq!(sparse_row(&j), None);
+    }
+
+    proptest! {
+        /// The sparse joint rotations and z axes against the dense products they skip: the
+        /// same values (`==`: a zero's sign aside) for inverse dynamics split by effect, the
+        /// mass matrix, forward dynamics and the step, on arms whose placements are any of
+        /// the 24 signed-permutation rotations.
+        #[test]
+        fn sparse_rotations_give_the_dense_values(
+            picks in proptest::collection::vec(0usize..24, 6),
+            q in proptest::collection::vec(-3.2f64..3.2, 6),
+            v in proptest::collection::vec(-2.5f64..2.5, 6),
+            a in proptest::collection::vec(-5.0f64..5.0, 6),
+            temp in 0.0f64..40.0,
+        ) {
+            let rots = signed_permutation_rotations();
+            let chosen: Vec<Matrix3<f64>> = picks.iter().map(|&k| rots[k]).collect();
+            for (m, dense) in [sparse_and_dense(&chosen), sparse_and_dense(&[])] {
+                let (mut d1, mut d2) = (crate::Data::new(&m), crate::Data::new(&dense));
+                let b1 = crate::rnea_breakdown(&m, &mut d1, &q, &v, &a, temp).unwrap().clone();
+                let b2 = crate::rnea_breakdown(&dense, &mut d2, &q, &v, &a, temp).unwrap().clone();
+                prop_assert_eq!(&b1, &b2);
+                prop_assert_eq!(crate::rnea(&m, &mut d1, &q, &v, &a, temp).unwrap(), crate::rnea(&dense, &mut d2, &q, &v, &a, temp).unwrap());
+                prop_assert_eq!(crate::crba(&m, &mut d1, &q).unwrap(), crate::crba(&dense, &mut d2, &q).unwrap());
+                prop_assert_eq!(crate::forward_dynamics(&m, &mut d1, &q, &v, &a, temp).unwrap(), crate::forward_dynamics(&dense, &mut d2, &q, &v, &a, temp).unwrap());
+                let (qs, vs, us) = (SVector::<f64, 6>::from_column_slice(&q), SVector::<f64, 6>::from_column_slice(&v), SVector::<f64, 6>::from_column_slice(&a));
+                let (mut w1, mut w2) = (Workspace::new(&m), Workspace::new(&dense));
+                let (mut o1, mut o2) = (StepOut::<f64, 6>::default(), StepOut::<f64, 6>::default());
+                let r1 = semi_implicit(&m, &mut w1, &qs, &vs, &us, temp, &mut o1).is_ok();
+                let r2 = semi_implicit(&dense, &mut w2, &qs, &vs, &us, temp, &mut o2).is_ok();
+                prop_assert_eq!(r1, r2);
+                prop_assert_eq!(o1.q, o2.q);
+                prop_assert_eq!(o1.qd, o2.qd);
+                prop_assert_eq!(o1.mass, o2.mass);
+                prop_assert_eq!(o1.bias, o2.bias);
+            }
         }
     }
 

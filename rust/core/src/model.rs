@@ -123,6 +123,11 @@ pub struct Model {
     pub(crate) inertia_origin: Vec<Matrix3<f64>>,
     /// Per link: rigid-body spatial inertia (6×6, (linear, angular), about the origin).
     pub(crate) rigid_inertia: Vec<nalgebra::Matrix6<f64>>,
+    /// Per joint: the row of its rotation that is (0, 0, ±1) if the rotation is sparse
+    /// (`kernel::sparse_row`), else `None`.
+    pub(crate) sparse_rows: Vec<Option<u8>>,
+    /// Per joint: whether its axis is exactly z (the kernel skips the products by its zeros).
+    pub(crate) z_axes: Vec<bool>,
 }
 
 /// Maximum number of joints.
@@ -234,12 +239,16 @@ impl Model {
             unit_added_mass_inertia: vec![],
             inertia_origin: vec![],
             rigid_inertia: vec![],
+            sparse_rows: vec![],
+            z_axes: vec![],
         };
         m.precompute();
         Ok(m)
     }
 
     fn precompute(&mut self) {
+        self.sparse_rows = self.joints.iter().map(crate::kernel::sparse_row).collect();
+        self.z_axes = self.joints.iter().map(|j| j.axis == Vector3::z()).collect();
         self.inertia_origin = self.links.iter().map(Link::inertia_origin).collect();
         self.rigid_inertia = self
             .links
