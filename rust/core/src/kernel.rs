@@ -219,7 +219,7 @@ pub struct Pass {
 pub fn axis_rotation<T: Lane>(axis: &Vector3<f64>, q: T) -> Matrix3<T> {
     let (s, co) = sin_cos(q);
     let (o, z) = (T::one(), T::zero());
-    if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
+    if is_z(axis) {
         return Matrix3::new(co, -s, z, s, co, z, z, z, o);
     }
     let k: Matrix3<T> = c33(&skew(axis));
@@ -271,24 +271,24 @@ fn keep_where<T: Lane>(cond: T::SimdBool, a: Vector3<T>, b: Vector3<T>) -> Vecto
     }
 }
 
+/// Whether a joint axis is exactly z (the modified-DH axis), whose zeros the kernel skips.
+#[inline]
+pub(crate) fn is_z(axis: &Vector3<f64>) -> bool {
+    axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0
+}
+
 /// Where joint i's rotation ^{i−1}R_i = P Rz(q) has its zeros (docs/model.md §7, sparse joint
 /// rotations): `Some(z)` if the axis is z and the placement P is a signed permutation (every
 /// entry exactly 0 or ±1, one ±1 per row and column; a modified-DH α of 0, ±90° or 180°). Then
 /// row z of R is (0, 0, ±1) and the other rows are (±cos, ±sin, 0) or (±sin, ±cos, 0).
 pub(crate) fn sparse_row(j: &crate::model::Joint) -> Option<u8> {
-    if !(j.axis.x == 0.0 && j.axis.y == 0.0 && j.axis.z == 1.0) {
-        return None;
-    }
     let p = &j.placement_rotation;
-    let unit = |v: f64| v == 1.0 || v == -1.0;
-    if p.iter().any(|&v| !(v == 0.0 || unit(v))) {
+    let nonzero = |r: usize, c: usize| p[(r, c)] != 0.0;
+    let one_per_line = (0..3).all(|i| (0..3).filter(|&k| nonzero(i, k)).count() == 1 && (0..3).filter(|&k| nonzero(k, i)).count() == 1);
+    if !is_z(&j.axis) || p.iter().any(|v| !(*v == 0.0 || v.abs() == 1.0)) || !one_per_line {
         return None;
     }
-    let ones = |it: &mut dyn Iterator<Item = f64>| it.filter(|v| unit(*v)).count() == 1;
-    if !(0..3).all(|i| ones(&mut p.row(i).iter().copied()) && ones(&mut p.column(i).iter().copied())) {
-        return None;
-    }
-    (0..3u8).find(|&i| p[(i as usize, 2)] != 0.0)
+    (0..3u8).find(|&i| nonzero(i as usize, 2))
 }
 
 /// The two rows of a sparse rotation other than row Z, in order.
@@ -373,7 +373,7 @@ fn rot_congruence<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Matrix3<T>) -> Ma
 pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
     for (i, j) in model.joints.iter().enumerate() {
         let p = c33::<T>(&j.placement_rotation);
-        ws.rotation[i] = if j.axis.x == 0.0 && j.axis.y == 0.0 && j.axis.z == 1.0 {
+        ws.rotation[i] = if model.z_axes[i] {
             // P·Rz(q) by columns, the zero and unit entries of Rz skipped: the same sums as the
             // full product, bit for bit.
             let (s, co) = sin_cos(q[i]);

@@ -90,7 +90,10 @@ pub struct Joint {
     pub velocity_limit: f64,
 }
 
-/// The immutable arm model.
+/// The immutable arm model. Its joints and links are public to read; [`Model::new`] derives
+/// from them what the algorithms read (inertias about the origin, Morison strips, added-mass
+/// inertias, the sparse joint rotations of docs/model.md §7), so a changed joint or link takes
+/// effect only in a model built anew from them (`Model::new`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
     /// Model name.
@@ -248,7 +251,7 @@ impl Model {
 
     fn precompute(&mut self) {
         self.sparse_rows = self.joints.iter().map(crate::kernel::sparse_row).collect();
-        self.z_axes = self.joints.iter().map(|j| j.axis == Vector3::z()).collect();
+        self.z_axes = self.joints.iter().map(|j| crate::kernel::is_z(&j.axis)).collect();
         self.inertia_origin = self.links.iter().map(Link::inertia_origin).collect();
         self.rigid_inertia = self
             .links
