@@ -337,7 +337,7 @@ fn rot_congruence_z<T: Lane, const Z: usize>(r: &Matrix3<T>, x: &Matrix3<T>) -> 
 
 /// R x for joint rotation `r` with [`sparse_row`] `sp` (dense [`mv`] for `None`).
 #[inline(always)]
-pub(crate) fn rot_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
+fn rot_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
     match sp {
         Some(0) => rot_mv_z::<T, 0>(r, x),
         Some(1) => rot_mv_z::<T, 1>(r, x),
@@ -348,7 +348,7 @@ pub(crate) fn rot_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) ->
 
 /// Rᵀ x for joint rotation `r` with [`sparse_row`] `sp` (nalgebra's `tr_mul` for `None`).
 #[inline(always)]
-pub(crate) fn rot_tr_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
+fn rot_tr_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
     match sp {
         Some(0) => rot_tr_mv_z::<T, 0>(r, x),
         Some(1) => rot_tr_mv_z::<T, 1>(r, x),

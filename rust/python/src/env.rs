@@ -460,10 +460,9 @@ fn info_dict<'py>(py: Python<'py>, template: &mut Option<(bool, Py<PyDict>)>, i:
     // From the second step on, a copy of the first step's dict, whose values are all replaced:
     // CPython copies a small dict's key table as it is, so no key is hashed, inserted or resized
     // per step (the keys are interned, in their order).
-    let d = match template {
-        Some((h, t)) if *h == hydro => t.bind(py).copy()?,
-        _ => PyDict::new(py),
-    };
+    let reused = template.as_ref().filter(|(h, _)| *h == hydro).map(|(_, t)| t.bind(py).copy()).transpose()?;
+    let first = reused.is_none();
+    let d = reused.unwrap_or_else(|| PyDict::new(py));
     d.set_item(pyo3::intern!(py, "tracking_error"), PyArray1::from_slice(py, &i.tracking_error))?;
     d.set_item(pyo3::intern!(py, "tau"), PyArray1::from_slice(py, &i.tau))?;
     d.set_item(pyo3::intern!(py, "disturbance_torque"), PyArray1::from_slice(py, &i.disturbance_torque))?;
@@ -473,7 +472,7 @@ fn info_dict<'py>(py: Python<'py>, template: &mut Option<(bool, Py<PyDict>)>, i:
     }
     d.set_item(pyo3::intern!(py, "reward_tracking"), i.reward_tracking)?;
     d.set_item(pyo3::intern!(py, "reward_effort"), i.reward_effort)?;
-    if template.as_ref().is_none_or(|(h, _)| *h != hydro) {
+    if first {
         *template = Some((hydro, d.copy()?.unbind()));
     }
     Ok(d)
