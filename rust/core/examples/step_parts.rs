@@ -2,7 +2,7 @@
 //! thread's CPU clock (best of 7), so that figures stay comparable on a loaded machine (a
 //! process that is not scheduled accrues no CPU time). Speed is never asserted; this is a
 //! profiling aid: `cargo run --release -p uwarm-core --example step_parts` for every part,
-//! `-- sim` for `Simulator::step` alone (long, for `perf record`).
+//! `-- sim [K]` for `Simulator::step` alone (long, for `perf record`; K steps per round).
 
 use nalgebra::{SMatrix, SVector};
 use std::hint::black_box;
@@ -28,6 +28,11 @@ fn cpu() -> f64 {
 }
 
 fn time<F: FnMut()>(name: &str, iters: usize, mut f: F) {
+    // `STEP_PARTS_ONLY=name`: time only the parts whose name starts with it (for an instruction
+    // count by `valgrind --tool=cachegrind`, which does not depend on the host's load).
+    if std::env::var("STEP_PARTS_ONLY").is_ok_and(|only| !name.starts_with(&only)) {
+        return;
+    }
     let mut best = f64::INFINITY;
     for _ in 0..7 {
         let t0 = cpu();
@@ -122,14 +127,18 @@ fn main() {
     let u = SVector::<f64, 6>::from_element(1.0);
     let mut ws = Workspace::<f64>::new(&model);
     let mut out = StepOut::<f64, 6>::default();
-    let n = 200_000;
+    // `STEP_PARTS_ITERS=n`: calls per timed round (default 200 000).
+    let n = std::env::var("STEP_PARTS_ITERS").ok().and_then(|k| k.parse().ok()).unwrap_or(200_000);
     if std::env::args().nth(1).as_deref() == Some("pack") {
         time_packs(&model);
         return;
     }
     if std::env::args().nth(1).as_deref() == Some("sim") {
         let (mut sim, hold) = paper_sim(&model, &q, &v);
-        time_sim_step(&mut sim, &hold, &q, &v, 200_000);
+        // `-- sim K`: K steps per timed round (default 200 000); short rounds let two builds
+        // alternate many times on a noisy host.
+        let iters = std::env::args().nth(2).and_then(|k| k.parse().ok()).unwrap_or(200_000);
+        time_sim_step(&mut sim, &hold, &q, &v, iters);
         return;
     }
     if std::env::args().nth(1).as_deref() == Some("rnea") {

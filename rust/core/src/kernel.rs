@@ -631,13 +631,12 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
     }
 }
 
-/// Solve (M + diag(extra)) x = rhs in place for a symmetric positive definite M by Cholesky,
-/// M = L Lᵀ (only the lower triangle of M is read), written out for the fixed size: no
-/// allocation, and 6×6 about 5× faster than nalgebra's generic `Cholesky` (143 → about 30 ns).
-/// The operations and their order are nalgebra's (`Cholesky::new`, then `solve_mut`: the
-/// column updates, the division by the pivot's root, the forward substitution by columns, the
-/// backward one by dot products summed as nalgebra's `dot` sums), so the result is the same
-/// bit for bit. Fails with `NotPositiveDefinite` if a pivot is not positive (or not a number).
+/// Solve (M + diag(extra)) x = rhs in place for a symmetric positive definite M by the
+/// square-root-free Cholesky factorisation M = L D Lᵀ (L unit lower triangular, D diagonal;
+/// only the lower triangle of M is read), written out for the fixed size: no allocation, no
+/// square root, one division per pivot (the rest are products by its reciprocal). Fails with
+/// `NotPositiveDefinite` if a pivot d_j is not positive (or not a number): M is positive
+/// definite exactly when every pivot is.
 #[inline]
 pub fn spd_solve<T: Real, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option<&SVector<T, N>>, rhs: &mut SVector<T, N>) -> Result<()> {
     if spd_solve_lanes(mass, extra, rhs) {
@@ -651,17 +650,19 @@ pub fn spd_solve<T: Real, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option
 /// are solved exactly as `spd_solve` solves them alone.
 #[inline(always)]
 pub fn spd_solve_lanes<T: Lane, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option<&SVector<T, N>>, rhs: &mut SVector<T, N>) -> T::SimdBool {
+    // Below the diagonal: W_ij = L_ij d_j; above it, transposed: L_ij at (j, i).
     let mut l = *mass;
     if let Some(d) = extra {
         for i in 0..N {
             l[(i, i)] += d[i];
         }
     }
+    let mut inv_d = zeros::<T, N, 1>();
     let mut failed = T::zero().simd_ne(T::zero());
     for j in 0..N {
-        // Column j from row j down: A_ij − Σ_{k<j} L_jk L_ik, the terms subtracted in order of k.
+        // Column j from row j down: A_ij − Σ_{k<j} W_ik L_jk, the terms subtracted in order of k.
         for k in 0..j {
-            let ljk = l[(j, k)];
+            let ljk = l[(k, j)];
             for i in j..N {
                 l[(i, j)] = -ljk * l[(i, k)] + l[(i, j)];
             }
@@ -672,26 +673,28 @@ pub fn spd_solve_lanes<T: Lane, const N: usize>(mass: &SMatrix<T, N, N>, extra: 
         if failed.all() {
             return failed;
         }
-        let root = d.simd_sqrt();
-        l[(j, j)] = root;
+        let inv = T::one() / d;
+        inv_d[j] = inv;
         for i in j + 1..N {
-            l[(i, j)] /= root;
+            l[(j, i)] = l[(i, j)] * inv;
         }
     }
     // The failed lanes' right-hand side, kept (copied only when some lane failed).
     let original = if failed.any() { Some(*rhs) } else { None };
     // L y = b, by columns.
     for i in 0..N {
-        let coeff = rhs[i] / l[(i, i)];
-        rhs[i] = coeff;
+        let yi = rhs[i];
         for r in i + 1..N {
-            rhs[r] = -coeff * l[(r, i)] + rhs[r];
+            rhs[r] = -yi * l[(i, r)] + rhs[r];
         }
     }
-    // Lᵀ x = y, row i by the dot product of L's column i below the diagonal with x.
+    // D z = y, then Lᵀ x = z, row i by the sum over L's column i below the diagonal.
     for i in (0..N).rev() {
-        let dot = nalgebra_dot(|k| l[(i + 1 + k, i)] * rhs[i + 1 + k], N - 1 - i);
-        rhs[i] = (rhs[i] - dot) / l[(i, i)];
+        let mut x = rhs[i] * inv_d[i];
+        for k in i + 1..N {
+            x = -l[(i, k)] * rhs[k] + x;
+        }
+        rhs[i] = x;
     }
     if let Some(original) = original {
         for i in 0..N {
@@ -699,30 +702,6 @@ pub fn spd_solve_lanes<T: Lane, const N: usize>(mass: &SMatrix<T, N, N>, extra: 
         }
     }
     failed
-}
-
-/// Σ_{k<len} p(k) summed in the order of nalgebra's `dot` on a dynamic-length view: eight
-/// accumulators over the first multiple of 8 entries (combined as (a0 + a4), (a1 + a5), …),
-/// then the rest one by one.
-#[inline(always)]
-fn nalgebra_dot<T: Lane>(p: impl Fn(usize) -> T, len: usize) -> T {
-    let mut res = T::zero();
-    let mut acc = [T::zero(); 8];
-    let mut i = 0;
-    while len - i >= 8 {
-        for (a, acc) in acc.iter_mut().enumerate() {
-            *acc += p(i + a);
-        }
-        i += 8;
-    }
-    res += acc[0] + acc[4];
-    res += acc[1] + acc[5];
-    res += acc[2] + acc[6];
-    res += acc[3] + acc[7];
-    for k in i..len {
-        res += p(k);
-    }
-    res
 }
 
 /// What [`semi_implicit`] produces besides the new state.
@@ -808,15 +787,10 @@ pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool, V: Varying<
     let zero = zeros::<T, N, 1>();
     // n(q, q̇): Coriolis, net weight, drag, added-mass velocity terms (friction apart).
     let pass = Pass { effects: no_friction, gravity: true, separate: false };
-    if FLAT {
-        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
-        crba_body(pv, ws, out.mass.as_mut_slice());
-    } else {
-        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
-        crba_into(pv, ws, out.mass.as_mut_slice());
-    }
+    // The friction law first: it reads only q̇ and K, so its long chains (pow, tanh) overlap
+    // the passes below. `slope` is ∂τ_f/∂q̇, `damping` h ∂τ_f/∂q̇ on the diagonal of the solve.
     let mut slope = zeros::<T, N, 1>();
-    let mut rhs = zeros::<T, N, 1>();
+    let mut damping = zeros::<T, N, 1>();
     for i in 0..N {
         let (tf, s) = if model.effects.friction {
             model.joints[i].friction.torque_and_slope_with(pv.friction_levels(i), qd[i], kelvin)
@@ -824,13 +798,25 @@ pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool, V: Varying<
             (T::zero(), T::zero())
         };
         out.friction[i] = tf;
-        slope[i] = h * s;
-        rhs[i] = h * (u[i] - out.bias[i] - tf);
+        slope[i] = s;
+        damping[i] = h * s;
     }
-    let r = spd_solve_lanes(&out.mass, Some(&slope), &mut rhs);
+    if FLAT {
+        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        crba_body(pv, ws, out.mass.as_mut_slice());
+    } else {
+        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
+        crba_into(pv, ws, out.mass.as_mut_slice());
+    }
+    let mut rhs = zeros::<T, N, 1>();
+    for i in 0..N {
+        rhs[i] = h * (u[i] - out.bias[i] - out.friction[i]);
+    }
+    let r = spd_solve_lanes(&out.mass, Some(&damping), &mut rhs);
     for i in 0..N {
         let dv = rhs[i];
-        out.friction[i] += slope[i] / h * dv;
+        // The implicit friction τ_f + ∂τ_f/∂q̇ Δq̇ (docs/model.md §7).
+        out.friction[i] += slope[i] * dv;
         out.qdd[i] = dv / h;
         out.qd[i] = qd[i] + dv;
         out.q[i] = q[i] + h * out.qd[i];
@@ -866,9 +852,11 @@ mod tests {
     use nalgebra::Cholesky;
     use proptest::prelude::*;
 
-    /// The fixed-size solve against nalgebra's `Cholesky::new(..).solve_mut`: the same bits, the
-    /// same refusals, for every dof 1–12 (9–12 take the eight-accumulator path of `dot`).
-    fn same_as_nalgebra<const N: usize>(seed: &[f64], shift: f64) {
+    /// The fixed-size L D Lᵀ solve against the matrix's eigenvalues and nalgebra's `Cholesky`:
+    /// where the smallest eigenvalue of M + diag(extra) is clearly positive it solves, with a
+    /// backward-stable residual and the Cholesky solution to within the condition number; where it
+    /// is clearly negative it refuses; for every dof 1–12.
+    fn solve_checked<const N: usize>(seed: &[f64], shift: f64) {
         let g = SMatrix::<f64, N, N>::from_fn(|i, j| seed[(i * 13 + j * 7) % seed.len()] * (1.0 + (i + 2 * j) as f64 * 0.37));
         let a = g * g.transpose() + SMatrix::<f64, N, N>::identity() * shift;
         let extra = SVector::<f64, N>::from_fn(|i, _| seed[(3 * i + 1) % seed.len()].abs() * 0.5);
@@ -877,36 +865,39 @@ mod tests {
         for i in 0..N {
             full[(i, i)] += extra[i];
         }
+        let eig = nalgebra::DMatrix::from_column_slice(N, N, full.as_slice()).symmetric_eigenvalues();
+        let (lo, hi) = (eig.min(), eig.amax());
         let mut ours = b;
         let r = spd_solve(&a, Some(&extra), &mut ours);
-        match Cholesky::new(full) {
-            Some(ch) => {
-                let mut theirs = b;
-                ch.solve_mut(&mut theirs);
-                assert!(r.is_ok());
-                for i in 0..N {
-                    assert_eq!(ours[i].to_bits(), theirs[i].to_bits(), "N = {N}, x[{i}]: {} vs {}", ours[i], theirs[i]);
-                }
-            }
-            None => assert!(matches!(r, Err(Error::NotPositiveDefinite { .. })), "N = {N}: {r:?}"),
+        if lo > 1e-6 * hi {
+            assert!(r.is_ok(), "N = {N}: refused a positive definite matrix (eigenvalues {lo} … {hi})");
+            let residual = (full * ours - b).amax();
+            assert!(residual <= 1e-13 * (hi * ours.amax() + b.amax()), "N = {N}: residual {residual}");
+            let mut theirs = b;
+            Cholesky::new(full).unwrap().solve_mut(&mut theirs);
+            let cond = hi / lo;
+            assert!((ours - theirs).amax() <= 1e-14 * cond * theirs.amax().max(1e-300), "N = {N}: {ours} vs {theirs}");
+        } else if lo < -1e-6 * hi {
+            assert!(matches!(r, Err(Error::NotPositiveDefinite { .. })), "N = {N}: {r:?} (smallest eigenvalue {lo})");
+            assert_eq!(ours, b, "a refused solve leaves the right-hand side as it was");
         }
     }
 
     proptest! {
         #[test]
-        fn spd_solve_is_nalgebra_cholesky_bit_for_bit(seed in proptest::collection::vec(-2.0f64..2.0, 16), shift in -3.0f64..1.0) {
-            same_as_nalgebra::<1>(&seed, shift);
-            same_as_nalgebra::<2>(&seed, shift);
-            same_as_nalgebra::<3>(&seed, shift);
-            same_as_nalgebra::<4>(&seed, shift);
-            same_as_nalgebra::<5>(&seed, shift);
-            same_as_nalgebra::<6>(&seed, shift);
-            same_as_nalgebra::<7>(&seed, shift);
-            same_as_nalgebra::<8>(&seed, shift);
-            same_as_nalgebra::<9>(&seed, shift);
-            same_as_nalgebra::<10>(&seed, shift);
-            same_as_nalgebra::<11>(&seed, shift);
-            same_as_nalgebra::<12>(&seed, shift);
+        fn spd_solve_solves_positive_definite_and_refuses_indefinite(seed in proptest::collection::vec(-2.0f64..2.0, 16), shift in -3.0f64..1.0) {
+            solve_checked::<1>(&seed, shift);
+            solve_checked::<2>(&seed, shift);
+            solve_checked::<3>(&seed, shift);
+            solve_checked::<4>(&seed, shift);
+            solve_checked::<5>(&seed, shift);
+            solve_checked::<6>(&seed, shift);
+            solve_checked::<7>(&seed, shift);
+            solve_checked::<8>(&seed, shift);
+            solve_checked::<9>(&seed, shift);
+            solve_checked::<10>(&seed, shift);
+            solve_checked::<11>(&seed, shift);
+            solve_checked::<12>(&seed, shift);
         }
     }
 
