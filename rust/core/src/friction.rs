@@ -162,12 +162,13 @@ impl Friction {
         let speed = qd.simd_abs();
         let (g, dg) = self.shape(speed, delta);
         let level = fc + fv * g;
-        let eps: T = c(self.epsilon);
-        let t = crate::scalar::tanh(qd / eps);
+        // 1/ε once (a constant of the joint): two products instead of two divisions.
+        let inv_eps: T = c(1.0 / self.epsilon);
+        let t = crate::scalar::tanh(qd * inv_eps);
         let sech2 = T::one() - t * t;
         let tau = level * t;
         // d/dq̇ [level(|q̇|) tanh(q̇/ε)] = fv g'(|q̇|) sgn(q̇) tanh + level sech²/ε
-        let slope = fv * dg * t.simd_abs() + level * sech2 / eps;
+        let slope = fv * dg * t.simd_abs() + level * sech2 * inv_eps;
         (tau, slope.simd_max(T::zero()))
     }
 

@@ -813,11 +813,12 @@ pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool, V: Varying<
         rhs[i] = h * (u[i] - out.bias[i] - out.friction[i]);
     }
     let r = spd_solve_lanes(&out.mass, Some(&damping), &mut rhs);
+    let inv_h: T = c(1.0 / model.dt);
     for i in 0..N {
         let dv = rhs[i];
         // The implicit friction τ_f + ∂τ_f/∂q̇ Δq̇ (docs/model.md §7).
         out.friction[i] += slope[i] * dv;
-        out.qdd[i] = dv / h;
+        out.qdd[i] = dv * inv_h;
         out.qd[i] = qd[i] + dv;
         out.q[i] = q[i] + h * out.qd[i];
     }

@@ -104,7 +104,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
         }
         Query::ForwardDynamics => {
             // As crate::forward_dynamics: nle = rnea(q, q̇, 0) with every effect, M after its
-            // rotations, then (M) q̈ = τ − nle by the same Cholesky.
+            // rotations, then (M) q̈ = τ − nle by the same L D Lᵀ solve.
             let zero = [AutoSimd([0.0; LANES]); N];
             let mut nle = [AutoSimd([0.0; LANES]); N];
             let pass = Pass { effects: model.effects, gravity: true, separate: false };
