@@ -85,6 +85,67 @@ pub trait Varying<T: Lane> {
     fn current(&self) -> Vector3<T>;
     /// Friction levels [f_c0, f_c1, f_v0, f_v1] of joint i, eqs. (15)–(16).
     fn friction_levels(&self, i: usize) -> [T; 4];
+    /// Whether the current is exactly zero ([`Model::still_water`]); every lane of a pack agrees
+    /// (`Simulator::step_pack` packs no others together).
+    fn still_water(&self) -> bool;
+    /// Link i's [`FoldedBody`]: mass (kg), first moment (kg·m) and I_O (kg·m²) with the rigid
+    /// part of the added mass folded in, and Σκ (kg).
+    fn folded_body(&self, i: usize) -> (T, Vector3<T>, Matrix3<T>, T);
+}
+
+/// A link's rigid body with the rigid part of its added mass folded in, for still water
+/// (docs/model.md §7). A cylinder's Λ = Σ κ_k J_kᵀ P J_k (J_k = [𝟙, −[r_k]×], P = 𝟙 − u uᵀ, §6)
+/// splits exactly as Σ κ_k J_kᵀ J_k − (Σ κ_k) g gᵀ with g = (u, p₀ × u), since r_k × u = p₀ × u
+/// for every point r_k = p₀ + s_k u of the axis. The first part is the spatial inertia of point
+/// masses κ_k at r_k, so it adds to the link's own: mass m + Σκ, first moment m c + Σ κ_k r_k,
+/// I_O + Σ κ_k (|r_k|²𝟙 − r_k r_kᵀ). With no current the relative velocity is the link's own, so
+/// the Newton–Euler pass evaluates this body once and leaves only the rank-one part to the
+/// added mass. Without a cylinder: the link's own body and Σκ = 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FoldedBody {
+    pub(crate) mass: f64,
+    pub(crate) moment: Vector3<f64>,
+    pub(crate) inertia: Matrix3<f64>,
+    /// Σ κ_k = ρ_w C_A A Σ w_k (kg).
+    pub(crate) kappa: f64,
+    /// g = (u, p₀ × u): the axis and its moment about the origin.
+    pub(crate) axis: Vector3<f64>,
+    pub(crate) axis_moment: Vector3<f64>,
+    /// k if u is exactly the unit vector e_k and p₀ × u is exactly zero (an axis through the
+    /// origin along a frame axis, as on every link of the paper arm): the rank-one term then
+    /// skips its products by zero and one.
+    pub(crate) unit_axis: Option<usize>,
+}
+
+impl FoldedBody {
+    /// Link i of `model` (its strips and I_O already computed).
+    pub(crate) fn of(model: &Model, i: usize) -> Self {
+        let l = &model.links[i];
+        let mut b = FoldedBody {
+            mass: l.mass,
+            moment: l.com * l.mass,
+            inertia: model.inertia_origin[i],
+            kappa: 0.0,
+            axis: Vector3::zeros(),
+            axis_moment: Vector3::zeros(),
+            unit_axis: None,
+        };
+        if let Some(cyl) = &l.cylinder {
+            for (r, w) in &model.strips[i] {
+                // κ_k = w_k ρ_w C_A A, docs/model.md §6.
+                let kappa = w * model.water_density * cyl.added_mass_coefficient * cyl.area;
+                b.mass += kappa;
+                b.moment += r * kappa;
+                b.inertia += (Matrix3::identity() * r.norm_squared() - r * r.transpose()) * kappa;
+                b.kappa += kappa;
+            }
+            b.axis = cyl.axis;
+            b.axis_moment = cyl.start.cross(&cyl.axis);
+            let through_origin = b.axis_moment == Vector3::zeros();
+            b.unit_axis = (0..3).find(|&k| through_origin && cyl.axis == Vector3::ith(k, 1.0));
+        }
+        b
+    }
 }
 
 /// ½ ρ_w C_D D w_k (the same operations for a model and for each lane; 0 for a link without a
@@ -126,6 +187,15 @@ impl<T: Lane> Varying<T> for Model {
     #[inline(always)]
     fn friction_levels(&self, i: usize) -> [T; 4] {
         self.joints[i].friction.levels().map(c)
+    }
+    #[inline(always)]
+    fn still_water(&self) -> bool {
+        Model::still_water(self)
+    }
+    #[inline(always)]
+    fn folded_body(&self, i: usize) -> (T, Vector3<T>, Matrix3<T>, T) {
+        let b = &self.folded[i];
+        (c(b.mass), c3(&b.moment), c33(&b.inertia), c(b.kappa))
     }
 }
 
@@ -201,6 +271,23 @@ impl Varying<F64x4> for LaneModels<'_> {
         let f = |k: usize| self.lanes(|m| m.joints[i].friction.levels()[k]);
         [f(0), f(1), f(2), f(3)]
     }
+    /// Lane 0's: a pack's lanes agree (`Simulator::step_pack`).
+    #[inline(always)]
+    fn still_water(&self) -> bool {
+        self.0[0].still_water()
+    }
+    /// Each lane's model's [`FoldedBody`].
+    #[inline(always)]
+    fn folded_body(&self, i: usize) -> (F64x4, Vector3<F64x4>, Matrix3<F64x4>, F64x4) {
+        let mut io = zeros::<F64x4, 3, 3>();
+        for k in 0..3 {
+            for r in 0..3 {
+                io[(r, k)] = self.lanes(|m| m.folded[i].inertia[(r, k)]);
+            }
+        }
+        let h = Vector3::new(self.lanes(|m| m.folded[i].moment.x), self.lanes(|m| m.folded[i].moment.y), self.lanes(|m| m.folded[i].moment.z));
+        (self.lanes(|m| m.folded[i].mass), h, io, self.lanes(|m| m.folded[i].kappa))
+    }
 }
 
 /// Options of the inverse-dynamics pass.
@@ -257,6 +344,55 @@ fn acc<T: Lane, const R: usize, const C: usize>(a: &mut SMatrix<T, R, C>, b: &SM
     for (x, y) in a.iter_mut().zip(b.iter()) {
         *x += *y;
     }
+}
+
+/// `x` as an f64 vector when `T` is f64 (a no-op after monomorphisation).
+#[inline(always)]
+fn as_f64<T: Lane>(x: &Vector3<T>) -> Option<&Vector3<f64>> {
+    (x as &dyn std::any::Any).downcast_ref::<Vector3<f64>>()
+}
+
+/// An f64 vector as `Vector3<T>` when `T` is f64 (only called then).
+#[inline(always)]
+fn from_f64<T: Lane>(x: Vector3<f64>) -> Vector3<T> {
+    let mut out: Vector3<T> = zeros();
+    if let Some(o) = (&mut out as &mut dyn std::any::Any).downcast_mut::<Vector3<f64>>() {
+        *o = x;
+    }
+    out
+}
+
+/// The drag sums (Σ f_k, Σ s_k f_k) of one link's strips for one f64 env (docs/model.md §6),
+/// four strips per instruction: strip k of a group of four in lane k of [`F64x4`], each lane
+/// taking the operations the generic loop takes for that strip (u = P b + s P d, |u|, the weight
+/// times |u| times u, and s times that), then summed strip by strip in the generic loop's order,
+/// a strip at rest skipped. So the same bits as the loop, with a quarter of its square roots,
+/// whose throughput bounded the drag (docs/performance.md).
+#[inline(always)]
+fn drag_sums_f64(pb: &Vector3<f64>, pd: &Vector3<f64>, strips: &[(f64, f64)], weight: impl Fn(f64) -> f64) -> (Vector3<f64>, Vector3<f64>) {
+    use simba::simd::SimdValue;
+    let (mut fsum, mut ssum) = (Vector3::zeros(), Vector3::zeros());
+    let splat3 = |x: &Vector3<f64>| Vector3::new(F64x4::splat(x.x), F64x4::splat(x.y), F64x4::splat(x.z));
+    let (pbv, pdv) = (splat3(pb), splat3(pd));
+    for group in strips.chunks(LANES) {
+        let (mut s, mut w) = ([0.0; LANES], [0.0; LANES]);
+        for (k, &(sk, wk)) in group.iter().enumerate() {
+            s[k] = sk;
+            w[k] = weight(wk);
+        }
+        let (s, w) = (simba::simd::AutoSimd(s), simba::simd::AutoSimd(w));
+        let u = pbv + pdv * s;
+        let speed = u.norm();
+        let fk = u * (w * speed);
+        let fs = fk * s;
+        for k in 0..group.len() {
+            if speed.extract(k) > 0.0 {
+                fsum += Vector3::new(fk.x.extract(k), fk.y.extract(k), fk.z.extract(k));
+                ssum += Vector3::new(fs.x.extract(k), fs.y.extract(k), fs.z.extract(k));
+            }
+        }
+    }
+    (fsum, ssum)
 }
 
 /// `a` where `cond`, else `b`, lane by lane (for one lane: `if cond { a } else { b }`).
@@ -416,6 +552,29 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
     temperature: T,
     pass: Pass,
     tau: &mut [T],
+    parts: Option<&mut [[T; 6]]>,
+) {
+    // Still water, every effect summed: the rigid part of the added mass rides on the rigid body
+    // ([`FoldedBody`]). The two variants are compiled apart, so neither tests the other's case.
+    if pass.effects.added_mass && !pass.separate && pv.still_water() {
+        rnea_variant::<T, V, true>(pv, ws, q, v, a, temperature, pass, tau, parts)
+    } else {
+        rnea_variant::<T, V, false>(pv, ws, q, v, a, temperature, pass, tau, parts)
+    }
+}
+
+/// [`rnea_body`] with the folded added mass (`FOLD`, still water only) or without.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
+    pv: &V,
+    ws: &mut Workspace<T>,
+    q: &[T],
+    v: &[T],
+    a: &[T],
+    temperature: T,
+    pass: Pass,
+    tau: &mut [T],
     mut parts: Option<&mut [[T; 6]]>,
 ) {
     let model = pv.model();
@@ -428,6 +587,9 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
     // and current are carried into each link frame alongside.
     let z3: Vector3<T> = zeros();
     let (mut w_p, mut v_p, mut al_p, mut a_p) = (z3, z3, z3, z3);
+    // In still water the current's transport and subtraction are skipped (it is zero).
+    let fold = FOLD;
+    let still = FOLD || pv.still_water();
     let (mut g_local, mut vc) = (c3::<T>(&model.gravity), pv.current());
     for i in 0..n {
         let j = &model.joints[i];
@@ -454,18 +616,22 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
         };
         let acc = rot_tr_mv(sp, r, &(a_p + al_p.cross(&p) + w_p.cross(&w_p.cross(&p))));
         g_local = rot_tr_mv(sp, r, &g_local);
-        vc = rot_tr_mv(sp, r, &vc);
+        if !still {
+            vc = rot_tr_mv(sp, r, &vc);
+        }
         (w_p, v_p, al_p, a_p) = (w, vel, al, acc);
         // Loads the joints must supply for link i, eqs. (5)–(8), (18)–(24).
         let l = &model.links[i];
-        let io = pv.inertia_origin(i);
         let com = c3::<T>(&l.com);
         let mass: T = pv.mass(i);
         let mut f = [z3; 4];
         let mut m = [z3; 4];
-        // Rigid body about the frame origin, eqs. (7)–(8) moved from the COM to the origin.
-        f[RIGID] = (acc + al.cross(&com) + w.cross(&w.cross(&com))) * mass;
-        m[RIGID] = mv(&io, &al) + w.cross(&mv(&io, &w)) + com.cross(&acc) * mass;
+        // Rigid body about the frame origin (mass M, first moment h = M c, I_O), eqs. (7)–(8)
+        // moved from the COM to the origin; in still water with the rigid part of the added mass
+        // folded in ([`FoldedBody`]).
+        let (body_m, body_h, body_i, kappa) = if fold { pv.folded_body(i) } else { (mass, com * mass, pv.inertia_origin(i), T::zero()) };
+        f[RIGID] = acc * body_m + al.cross(&body_h) + w.cross(&w.cross(&body_h));
+        m[RIGID] = mv(&body_i, &al) + w.cross(&mv(&body_i, &w)) + body_h.cross(&acc);
         if pass.gravity {
             // Weight m g at the COM, eq. (6) without the base-acceleration trick (docs/model.md §5).
             let weight = g_local * mass;
@@ -485,27 +651,60 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
                 // P v_k = P b + s_k P d, and the moment Σ r_k × f_k = p₀ × Σ f_k + u × Σ s_k f_k.
                 let cax = c3::<T>(&cyl.axis);
                 let p0 = c3::<T>(&cyl.start);
-                let b = vel + w.cross(&p0) - vc;
+                let b = if still { vel + w.cross(&p0) } else { vel + w.cross(&p0) - vc };
                 let d = w.cross(&cax);
                 let (pb, pd) = (b - cax * cax.dot(&b), d - cax * cax.dot(&d));
                 let (mut fsum, mut ssum) = (z3, z3);
-                for &(s, wk) in &model.axial_strips[i] {
-                    let s: T = c(s);
-                    let u = pb + pd * s;
-                    let speed = u.norm();
-                    // |u| u is C¹ with zero derivative at u = 0 (where √ is not): skip the strip
-                    // (lane by lane: the sums of a lane at rest are kept as they were).
-                    let moving = speed.simd_gt(T::zero());
-                    if moving.any() {
-                        let fk = u * (pv.drag_weight(i, wk) * speed);
-                        fsum = keep_where(moving, fsum + fk, fsum);
-                        ssum = keep_where(moving, ssum + fk * s, ssum);
+                let strips = &model.axial_strips[i];
+                if let (Some(pb), Some(pd)) = (as_f64(&pb), as_f64(&pd)) {
+                    // One env: four strips per instruction, the same bits ([`drag_sums_f64`]).
+                    let (fs, ss) = drag_sums_f64(pb, pd, strips, |wk| drag_weight_of(model, i, wk));
+                    (fsum, ssum) = (from_f64(fs), from_f64(ss));
+                } else {
+                    for &(s, wk) in strips {
+                        let s: T = c(s);
+                        let u = pb + pd * s;
+                        let speed = u.norm();
+                        // |u| u is C¹ with zero derivative at u = 0 (where √ is not): skip the strip
+                        // (lane by lane: the sums of a lane at rest are kept as they were).
+                        let moving = speed.simd_gt(T::zero());
+                        if moving.any() {
+                            let fk = u * (pv.drag_weight(i, wk) * speed);
+                            fsum = keep_where(moving, fsum + fk, fsum);
+                            ssum = keep_where(moving, ssum + fk * s, ssum);
+                        }
                     }
                 }
                 f[slot(DRAG)] += fsum;
                 m[slot(DRAG)] += p0.cross(&fsum) + cax.cross(&ssum);
             }
-            if eff.added_mass {
+            if fold {
+                // The rank-one rest of the added mass, −Σκ g gᵀ ([`FoldedBody`]), in the Kirchhoff
+                // impulse form Λ ν̇ + ν ×* (Λ ν), docs/model.md §6 (ν_r = ν in still water):
+                // −Σκ [(gᵀν̇) g + (gᵀν) ν ×* g], with ν ×* g = (ω × u, ω × (p₀ × u) + v × u).
+                let fb = &model.folded[i];
+                if let Some(k) = fb.unit_axis {
+                    // u = e_k, p₀ × u = 0: gᵀν = v_k, gᵀν̇ = a_k − (ω × v)_k, ν ×* g = (ω × e_k, v × e_k).
+                    let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+                    let s_v = vel[k];
+                    let s_a = acc[k] - (w[k1] * vel[k2] - w[k2] * vel[k1]);
+                    let (ka, kv) = (-(kappa * s_a), -(kappa * s_v));
+                    // x × e_k has x_{k2} at k1 and −x_{k1} at k2.
+                    f[RIGID][k] += ka;
+                    f[RIGID][k1] += w[k2] * kv;
+                    f[RIGID][k2] += -(w[k1] * kv);
+                    m[RIGID][k1] += vel[k2] * kv;
+                    m[RIGID][k2] += -(vel[k1] * kv);
+                } else {
+                    let (u, gm) = (c3::<T>(&fb.axis), c3::<T>(&fb.axis_moment));
+                    let dv = acc - w.cross(&vel);
+                    let s_v = u.dot(&vel) + gm.dot(&w);
+                    let s_a = u.dot(&dv) + gm.dot(&al);
+                    let (ka, kv) = (-(kappa * s_a), -(kappa * s_v));
+                    f[RIGID] += u * ka + w.cross(&u) * kv;
+                    m[RIGID] += gm * ka + (w.cross(&gm) + vel.cross(&u)) * kv;
+                }
+            } else if eff.added_mass {
                 // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), docs/model.md §6.
                 let lam = pv.added_mass_inertia(i);
                 let vr = vel - vc;
@@ -995,4 +1194,79 @@ mod tests {
         let nan = SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, f64::NAN);
         assert!(matches!(spd_solve(&nan, None, &mut rhs), Err(Error::NotPositiveDefinite { .. })));
     }
+
+    /// The paper model with its cylinders moved to random axes and start points (`seed`), so that
+    /// the folded added mass takes its general path (u not a frame axis, p₀ × u ≠ 0).
+    fn skewed_cylinders(seed: u64) -> Model {
+        use rand::SeedableRng;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let m = crate::config::paper_model();
+        let mut links = m.links.clone();
+        for l in links.iter_mut() {
+            if let Some(c) = l.cylinder.as_mut() {
+                let u = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+                c.axis = u.normalize();
+                c.start = Vector3::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
+                c.added_mass_coefficient = rng.random_range(0.5..1.5);
+            }
+        }
+        Model::new(m.name.clone(), m.joints.clone(), links, m.gravity, m.water_density, m.current, m.dt, m.gauss_points).unwrap()
+    }
+
+    /// [`FoldedBody`]'s split of the added mass against Λ formed from the strips (docs/model.md
+    /// §6): the point masses κ_k at r_k minus Σκ g gᵀ, g = (u, p₀ × u), is Λ to rounding, on the
+    /// paper's cylinders and on skewed ones.
+    #[test]
+    fn folded_body_splits_the_added_mass_inertia_exactly() {
+        for (model, paper) in [(crate::config::paper_model(), true), (skewed_cylinders(1), false), (skewed_cylinders(2), false)] {
+            for i in 0..model.dof() {
+                let Some(cyl) = &model.links[i].cylinder else { continue };
+                let fb = FoldedBody::of(&model, i);
+                let l = &model.links[i];
+                let (m_a, h_a, i_a) = (fb.mass - l.mass, fb.moment - l.com * l.mass, fb.inertia - model.inertia_origin[i]);
+                let mut split = Matrix6::<f64>::zeros();
+                split.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * m_a));
+                split.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(&h_a)));
+                split.fixed_view_mut::<3, 3>(3, 0).copy_from(&skew(&h_a));
+                split.fixed_view_mut::<3, 3>(3, 3).copy_from(&i_a);
+                let g = Vector6::new(fb.axis.x, fb.axis.y, fb.axis.z, fb.axis_moment.x, fb.axis_moment.y, fb.axis_moment.z);
+                split -= g * g.transpose() * fb.kappa;
+                let lam = cyl.added_mass_inertia(&model.strips[i], model.water_density);
+                let scale = lam.abs().max();
+                assert!(scale > 0.0);
+                assert!((split - lam).abs().max() <= 1e-13 * scale, "link {i}: {split} vs {lam}");
+                assert!((fb.kappa - model.water_density * cyl.added_mass_coefficient * cyl.area * cyl.length).abs() <= 1e-12 * fb.kappa);
+                // Every cylinder of the paper arm lies on a frame axis through the origin.
+                assert_eq!(fb.unit_axis.is_some(), paper, "link {i}");
+            }
+        }
+    }
+
+    /// The Newton–Euler pass with the folded added mass (still water, effects summed) against the
+    /// same pass with every effect kept apart, which takes Λ as formed from the strips: the same
+    /// torques to rounding, at random states, on the paper's cylinders (unit axes) and on skewed
+    /// ones (the general path).
+    #[test]
+    fn folded_added_mass_equals_the_kirchhoff_terms_of_lambda() {
+        use rand::SeedableRng;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for model in [crate::config::paper_model(), skewed_cylinders(3)] {
+            assert!(model.still_water());
+            let mut ws = Workspace::<f64>::new(&model);
+            for _ in 0..200 {
+                let r = |rng: &mut rand::rngs::StdRng, s: f64| (0..6).map(|_| rng.random_range(-s..s)).collect::<Vec<f64>>();
+                let (q, v, a) = (r(&mut rng, 3.0), r(&mut rng, 2.0), r(&mut rng, 5.0));
+                let k = rng.random_range(5.0..40.0);
+                let (mut folded, mut apart, mut parts) = ([0.0; 6], [0.0; 6], [[0.0; 6]; 6]);
+                let pass = Pass { effects: model.effects, gravity: true, separate: false };
+                rnea_into(&model, &mut ws, &q, &v, &a, k, pass, &mut folded, None);
+                rnea_into(&model, &mut ws, &q, &v, &a, k, Pass { separate: true, ..pass }, &mut apart, Some(&mut parts));
+                let scale = apart.iter().map(|x: &f64| x.abs()).fold(1.0, f64::max);
+                for j in 0..6 {
+                    assert!((folded[j] - apart[j]).abs() <= 1e-12 * scale, "joint {j}: {} vs {}", folded[j], apart[j]);
+                }
+            }
+        }
+    }
+
 }

@@ -126,6 +126,9 @@ pub struct Model {
     pub(crate) inertia_origin: Vec<Matrix3<f64>>,
     /// Per link: rigid-body spatial inertia (6×6, (linear, angular), about the origin).
     pub(crate) rigid_inertia: Vec<nalgebra::Matrix6<f64>>,
+    /// Per link: the rigid body with the rigid part of its added mass folded in, for still water
+    /// (`kernel::FoldedBody`, docs/model.md §7).
+    pub(crate) folded: Vec<crate::kernel::FoldedBody>,
     /// Per joint: the row of its rotation that is (0, 0, ±1) if the rotation is sparse
     /// (`kernel::sparse_row`), else `None`.
     pub(crate) sparse_rows: Vec<Option<u8>>,
@@ -242,6 +245,7 @@ impl Model {
             unit_added_mass_inertia: vec![],
             inertia_origin: vec![],
             rigid_inertia: vec![],
+            folded: vec![],
             sparse_rows: vec![],
             z_axes: vec![],
         };
@@ -287,6 +291,13 @@ impl Model {
                 None => nalgebra::Matrix6::zeros(),
             })
             .collect();
+        self.folded = (0..self.links.len()).map(|i| crate::kernel::FoldedBody::of(self, i)).collect();
+    }
+
+    /// Whether the water is still (the current is exactly zero). The Newton–Euler pass then folds
+    /// the rigid part of the added mass into each link's rigid body (docs/model.md §7).
+    pub fn still_water(&self) -> bool {
+        self.current == Vector3::zeros()
     }
 
     /// Number of joints (degrees of freedom).

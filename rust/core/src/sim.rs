@@ -146,7 +146,9 @@ impl Simulator {
     /// integrate semi-implicitly and share one model, or their models are variants of one
     /// nominal model ([`Simulator::set_pack_family`]). (Packs also need the SIMD mode on.)
     pub fn can_pack<'a>(sims: impl Iterator<Item = &'a Simulator> + Clone) -> bool {
-        sims.clone().all(|s| s.integrator == Integrator::SemiImplicitEuler) && pack_kind(sims).is_some_and(|(same, variants)| same || variants)
+        sims.clone().all(|s| s.integrator == Integrator::SemiImplicitEuler)
+            && one_water(sims.clone())
+            && pack_kind(sims).is_some_and(|(same, variants)| same || variants)
     }
 
     /// The nominal model of [`Simulator::set_pack_family`], if it still holds.
@@ -227,8 +229,9 @@ impl Simulator {
         let count = lanes.iter().filter(|l| l.is_some()).count();
         let sims = lanes.iter().flatten().map(|(s, _)| &**s);
         let semi_implicit = sims.clone().all(|s| s.integrator == Integrator::SemiImplicitEuler);
+        let one_water = one_water(sims.clone());
         let (same, variants) = pack_kind(sims).unwrap_or((false, false));
-        let packable = count > 1 && pack_mode() != PackMode::Off && semi_implicit && (same || variants);
+        let packable = count > 1 && pack_mode() != PackMode::Off && semi_implicit && (same || variants) && one_water;
         if !packable {
             for (l, r) in lanes.iter_mut().zip(results.iter_mut()) {
                 if let Some((s, t)) = l {
@@ -389,6 +392,14 @@ impl Simulator {
         self.data.breakdown.friction.copy_from_slice(&self.last.friction);
         &self.data.breakdown
     }
+}
+
+/// Whether the models are all in still water or all in a current. The two take different
+/// operations (the folded added mass, [`crate::kernel::FoldedBody`]), so one pack is one of the
+/// two and each lane equals its own single step bit for bit.
+fn one_water<'a>(mut sims: impl Iterator<Item = &'a Simulator> + Clone) -> bool {
+    let still = |s: &Simulator| s.model.still_water();
+    sims.clone().all(still) || !sims.any(still)
 }
 
 /// (one shared model, variants of one nominal model) of a non-empty group of simulators.

@@ -237,3 +237,32 @@ fn structural_differences_and_replaced_models_do_not_pack_as_variants() {
     b.model = Arc::new(paper_model().with_effects(Effects { drag: false, ..Effects::default() }));
     assert!(!Simulator::can_pack([&a, &b].into_iter()), "a replaced model is no longer a checked variant");
 }
+
+/// Still and moving water take different operations (the folded added mass, docs/model.md §7):
+/// variants in still water pack (the folded bodies read per lane) and equal each simulator
+/// stepped alone bit for bit; a mix of still and moving water does not pack, and each lane still
+/// equals its own single step.
+#[test]
+fn still_water_variants_pack_and_a_mix_of_still_and_moving_water_does_not() {
+    let nominal = Arc::new(paper_model());
+    let make = |l: usize, current: bool| {
+        let f = |i: usize| 0.8 + 0.1 * ((l * 5 + i) % 4) as f64;
+        let m = nominal.scaled(&(0..6).map(f).collect::<Vec<_>>(), &[1.0; 6], 1.0, 0.7 + 0.2 * l as f64).unwrap();
+        let m = if current { m.with_current(nalgebra::Vector3::new(0.05, 0.0, -0.02)) } else { m };
+        assert_eq!(m.still_water(), !current);
+        let mut s = Simulator::new(Arc::new(m));
+        s.set_disturbance(Disturbance::paper()).unwrap();
+        s.reset(70 + l as u64, &(0..6).map(|i| 0.15 * (i as f64 - 2.0) + 0.1 * l as f64).collect::<Vec<_>>(), &[0.3 - 0.2 * l as f64; 6]).unwrap();
+        assert!(s.set_pack_family(&nominal), "a scaled variant is pack-compatible, in still water or not");
+        s
+    };
+    let still: Vec<Simulator> = (0..4).map(|l| make(l, false)).collect();
+    assert!(Simulator::can_pack(still.iter()), "still-water variants pack");
+    let (mut alone, mut packed): (Vec<Simulator>, Vec<Simulator>) = ((0..4).map(|l| make(l, false)).collect(), still);
+    packed_equal_alone(&mut alone, &mut packed, 300, None);
+    let mixed = |l: usize| make(l, l % 2 == 1);
+    let mut packed: Vec<Simulator> = (0..4).map(mixed).collect();
+    assert!(!Simulator::can_pack(packed.iter()), "still and moving water do not pack together");
+    let mut alone: Vec<Simulator> = (0..4).map(mixed).collect();
+    packed_equal_alone(&mut alone, &mut packed, 300, None);
+}
