@@ -236,6 +236,19 @@ fn main() {
         }
         black_box(s);
     });
+    // The library's inverse dynamics, wet and dry (as the controllers call it on the identified,
+    // dry model), not inlined into this function.
+    let dry = model.with_effects(Effects::dry());
+    let mut dd = Data::new(&dry);
+    let mut dw = Data::new(&model);
+    let (qv, vv) = (qs.as_slice().to_vec(), vs.as_slice().to_vec());
+    let av = vec![0.5; 6];
+    time("dynamics::rnea wet", n, || {
+        black_box(rnea(&model, &mut dw, black_box(&qv), &vv, &av, 25.0).unwrap()[0]);
+    });
+    time("dynamics::rnea dry", n, || {
+        black_box(rnea(&dry, &mut dd, black_box(&qv), &vv, &av, 25.0).unwrap()[0]);
+    });
     let mut rhs = u;
     time("spd_solve", n, || {
         rhs = u;

@@ -525,7 +525,12 @@ pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
 /// effect selection: τ = M(q)q̈ + n(q, q̇) (+ τ_f(q̇, K) if friction is on) into `tau`. With
 /// `pass.separate`, `parts` receives [rigid body, buoyancy, drag, added mass, rotor, friction]
 /// per joint (they sum to `tau`). q, v, a, tau: length dof; sizes are the caller's duty.
+///
+/// Always inlined: with its two variants (still water folded or not) it was otherwise left as a
+/// call, the pass options then unknown to it, and the dry pass took 8 % more instructions
+/// (measured; `step_parts`, `dynamics::rnea dry`).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn rnea_into<T: Lane, V: Varying<T> + ?Sized>(
     pv: &V,
     ws: &mut Workspace<T>,
@@ -629,9 +634,17 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         // Rigid body about the frame origin (mass M, first moment h = M c, I_O), eqs. (7)–(8)
         // moved from the COM to the origin; in still water with the rigid part of the added mass
         // folded in ([`FoldedBody`]).
-        let (body_m, body_h, body_i, kappa) = if fold { pv.folded_body(i) } else { (mass, com * mass, pv.inertia_origin(i), T::zero()) };
-        f[RIGID] = acc * body_m + al.cross(&body_h) + w.cross(&w.cross(&body_h));
-        m[RIGID] = mv(&body_i, &al) + w.cross(&mv(&body_i, &w)) + body_h.cross(&acc);
+        let kappa = if fold {
+            let (body_m, body_h, body_i, kappa) = pv.folded_body(i);
+            f[RIGID] = acc * body_m + al.cross(&body_h) + w.cross(&w.cross(&body_h));
+            m[RIGID] = mv(&body_i, &al) + w.cross(&mv(&body_i, &w)) + body_h.cross(&acc);
+            kappa
+        } else {
+            let io = pv.inertia_origin(i);
+            f[RIGID] = (acc + al.cross(&com) + w.cross(&w.cross(&com))) * mass;
+            m[RIGID] = mv(&io, &al) + w.cross(&mv(&io, &w)) + com.cross(&acc) * mass;
+            T::zero()
+        };
         if pass.gravity {
             // Weight m g at the COM, eq. (6) without the base-acceleration trick (docs/model.md §5).
             let weight = g_local * mass;
