@@ -526,29 +526,13 @@ pub fn joint_rotations<T: Lane>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
 /// `pass.separate`, `parts` receives [rigid body, buoyancy, drag, added mass, rotor, friction]
 /// per joint (they sum to `tau`). q, v, a, tau: length dof; sizes are the caller's duty.
 ///
-/// Always inlined: with its two variants (still water folded or not) it was otherwise left as a
-/// call, the pass options then unknown to it, and the dry pass took 8 % more instructions
-/// (measured; `step_parts`, `dynamics::rnea dry`).
+/// Always inlined: into the step of a pack compiled for wider registers, and into every caller,
+/// since with its two variants (still water folded or not) it was otherwise left as a call, the
+/// pass options then unknown to it, and the dry pass took 8 % more instructions (measured;
+/// `step_parts`, `dynamics::rnea dry`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn rnea_into<T: Lane, V: Varying<T> + ?Sized>(
-    pv: &V,
-    ws: &mut Workspace<T>,
-    q: &[T],
-    v: &[T],
-    a: &[T],
-    temperature: T,
-    pass: Pass,
-    tau: &mut [T],
-    parts: Option<&mut [[T; 6]]>,
-) {
-    rnea_body(pv, ws, q, v, a, temperature, pass, tau, parts)
-}
-
-/// [`rnea_into`], always inlined (into the step of a pack compiled for wider registers).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
     pv: &V,
     ws: &mut Workspace<T>,
     q: &[T],
@@ -568,7 +552,7 @@ pub(crate) fn rnea_body<T: Lane, V: Varying<T> + ?Sized>(
     }
 }
 
-/// [`rnea_body`] with the folded added mass (`FOLD`, still water only) or without.
+/// [`rnea_into`] with the folded added mass (`FOLD`, still water only) or without.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
@@ -1013,11 +997,10 @@ pub fn semi_implicit_body<T: Lane, const N: usize, const FLAT: bool, V: Varying<
         slope[i] = s;
         damping[i] = h * s;
     }
+    rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
     if FLAT {
-        rnea_body(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
         crba_body(pv, ws, out.mass.as_mut_slice());
     } else {
-        rnea_into(pv, ws, q.as_slice(), qd.as_slice(), zero.as_slice(), kelvin, pass, out.bias.as_mut_slice(), None);
         crba_into(pv, ws, out.mass.as_mut_slice());
     }
     let mut rhs = zeros::<T, N, 1>();

@@ -161,7 +161,7 @@ unsafe fn rnea_avx2<const N: usize>(
     tau: &mut [F64x4; N],
     parts: Option<&mut [[F64x4; 6]]>,
 ) {
-    kernel::rnea_body(model, ws, q, v, a, t, pass, tau, parts)
+    kernel::rnea_into(model, ws, q, v, a, t, pass, tau, parts)
 }
 
 #[inline]
