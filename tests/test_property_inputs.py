@@ -150,6 +150,24 @@ def test_batched_mass_matrix_and_breakdown_equal_the_loop(simd):
     assert ARM.inverse_dynamics(np.zeros((0, N)), np.zeros(N), np.zeros(N)).shape == (0, N)
 
 
+def test_batched_calls_in_turn_keep_their_results(simd):
+    # The bindings reuse the buffers of batched inputs from call to call (docs/performance.md,
+    # 22 Dec evening): calls of other sizes, and inputs changed in between, must neither change
+    # an earlier result nor leak into a later one.
+    rng = np.random.default_rng(10)
+    kept = []
+    for rows in (300, 7, 1001, 5, 300):
+        q, v, a = (rng.uniform(-1.5, 1.5, (rows, N)) for _ in range(3))
+        out = ARM.inverse_dynamics(q, v, a)
+        mm = ARM.mass_matrix(q)
+        kept.append((q.copy(), v.copy(), a.copy(), out, out.copy(), mm, mm.copy()))
+        q[:] = np.nan  # the caller's arrays reused for something else
+    for q, v, a, out, out0, mm, mm0 in kept:
+        assert np.array_equal(out, out0) and np.array_equal(mm, mm0)
+        assert np.array_equal(out, np.array([ARM.inverse_dynamics(q[i], v[i], a[i]) for i in range(len(q))]))
+        assert np.array_equal(mm, np.array([ARM.mass_matrix(x) for x in q]))
+
+
 def test_batched_inputs_in_any_layout_or_real_dtype_equal_their_float64_copy():
     # The batched arguments are read by one copy when C-contiguous float64 and element by element
     # otherwise: Fortran order, a strided view, integers and float32 must give the same rows.

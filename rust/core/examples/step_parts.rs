@@ -71,9 +71,65 @@ fn time_packs(model: &Model) {
     use uwarm_core::pack::{self, Query};
     use uwarm_core::sim::{set_pack_mode, PackMode};
     let tr = FourierTrajectory::paper_tracking();
-    let rows: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = (0..4).map(|k| tr.eval(0.3 + k as f64)).collect();
+    let mut rows: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = (0..4).map(|k| tr.eval(0.3 + k as f64)).collect();
+    if std::env::var("STEP_PARTS_RANDOM").is_ok() {
+        let mut x = 12345u64;
+        let mut u = |lo: f64, hi: f64| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((x >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        for r in rows.iter_mut() {
+            r.0 = (0..6).map(|_| u(-1.5, 1.5)).collect();
+            r.1 = (0..6).map(|_| u(-1.0, 1.0)).collect();
+            r.2 = (0..6).map(|_| u(-2.0, 2.0)).collect();
+        }
+    }
     let mut wsp = Workspace::new(model);
     let n = 100_000;
+    if std::env::args().nth(2).as_deref() == Some("many") {
+        // 10⁴ random rows (as benchmarks/bench_batch_analysis.py draws them), 4 per pack, in turn.
+        let mut x = 12345u64;
+        let mut u = |lo: f64, hi: f64| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((x >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let many: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = (0..10_000)
+            .map(|_| ((0..6).map(|_| u(-1.5, 1.5)).collect(), (0..6).map(|_| u(-1.0, 1.0)).collect(), (0..6).map(|_| u(-2.0, 2.0)).collect()))
+            .collect();
+        set_pack_mode(PackMode::Avx2);
+        for (name, query) in [("inverse dynamics", Query::InverseDynamics), ("mass matrix", Query::MassMatrix), ("forward dynamics", Query::ForwardDynamics)] {
+            let mut out = vec![0.0; 10_000 * query.width(model.dof())];
+            let w = 4 * query.width(model.dof());
+            time(&format!("{name}: 10^4 rows, per row"), 1, || {
+                for (k, o) in out.chunks_mut(w).enumerate() {
+                    let ins: Vec<pack::RowIn<'_>> = many[4 * k..4 * k + 4].iter().map(|(q, v, a)| (&q[..], &v[..], &a[..])).collect();
+                    black_box(pack::eval(model, &mut wsp, query, &ins, 25.0, o));
+                }
+            });
+            // Two threads, half the rows each, wall time.
+            let mut best = f64::INFINITY;
+            for _ in 0..7 {
+                let t0 = std::time::Instant::now();
+                std::thread::scope(|sc| {
+                    for (h, half) in out.chunks_mut(w * 1250).enumerate() {
+                        let many = &many;
+                        sc.spawn(move || {
+                            let mut ws = Workspace::new(model);
+                            set_pack_mode(PackMode::Avx2);
+                            for (k, o) in half.chunks_mut(w).enumerate() {
+                                let r = h * 5000 + 4 * k;
+                                let ins: Vec<pack::RowIn<'_>> = many[r..r + 4].iter().map(|(q, v, a)| (&q[..], &v[..], &a[..])).collect();
+                                black_box(pack::eval(model, &mut ws, query, &ins, 25.0, o));
+                            }
+                        });
+                    }
+                });
+                best = best.min(t0.elapsed().as_secs_f64());
+            }
+            println!("{name}: 2 threads, wall per row {:.1} ns", best / 10_000.0 * 1e9);
+        }
+        return;
+    }
     if let Some(which) = std::env::args().nth(2) {
         // One query in the AVX2 build for a long time (for `perf record`).
         let query = match which.as_str() {

@@ -73,23 +73,30 @@ where
     let width = query.width(n);
     let bytes = rows as f64 * width as f64 * 8.0;
     uwarm_core::error::check_allocation("number of rows", rows as f64, bytes).map_err(to_py)?;
-    let mut out = vec![0.0; rows * width];
-    if rows == 0 || width == 0 {
+    let len = rows * width;
+    // Written once per entry without zeroing first: each pack is computed into a buffer on the
+    // stack and copied into its place (zeroing the output first was a serial pass of a tenth of
+    // a 10⁴-row mass-matrix call, docs/performance.md, 22 Dec evening).
+    let mut out: Vec<f64> = Vec::with_capacity(len);
+    if len == 0 {
         return Ok(out);
     }
     let res: Vec<uwarm_core::Result<()>> = py.detach(|| {
-        out.par_chunks_mut(CHUNK * width)
+        out.spare_capacity_mut()[..len]
+            .par_chunks_mut(CHUNK * width)
             .enumerate()
             .map_init(
                 || (Data::new(model), Workspace::<F64x4>::new(model)),
                 |(data, ws), (c, chunk)| {
+                    let mut buf = [0.0; LANES * MAX_WIDTH];
                     for (g, group) in chunk.chunks_mut(LANES * width).enumerate() {
                         let r0 = c * CHUNK + g * LANES;
                         let k = group.len() / width;
+                        let tmp = &mut buf[..group.len()];
                         if k > 1 {
                             let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
-                            let failed = pack::eval(model, ws, query, &ins[..k], temperature, group);
-                            for (l, o) in group.chunks(width).enumerate() {
+                            let failed = pack::eval(model, ws, query, &ins[..k], temperature, tmp);
+                            for (l, o) in tmp.chunks(width).enumerate() {
                                 let r = r0 + l;
                                 if failed[l] {
                                     return Err(at_row(Error::NotPositiveDefinite { what: "mass matrix".into() }, what, r));
@@ -99,8 +106,9 @@ where
                                 }
                             }
                         } else {
-                            rows_one_by_one(&f, model, data, what, r0, group, width)?;
+                            rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
                         }
+                        group.write_copy_of_slice(tmp);
                     }
                     Ok(())
                 },
@@ -110,8 +118,17 @@ where
     for r in res {
         r.map_err(to_py)?;
     }
+    // SAFETY: every chunk returned Ok, and each wrote all of its entries (`write_copy_of_slice`
+    // of a buffer as long as the chunk), so the first `len` entries are initialised.
+    unsafe { out.set_len(len) };
     Ok(out)
 }
+
+/// The widest row of a query: the mass matrix or the breakdown of [`uwarm_core::model::MAX_DOF`] joints.
+const MAX_WIDTH: usize = {
+    let n = uwarm_core::model::MAX_DOF;
+    if n * n > 6 * n { n * n } else { 6 * n }
+};
 
 /// Rows `r0..` of `out` (`width` values each) by `f`, one at a time; stops at the first error
 /// (a non-finite result included).

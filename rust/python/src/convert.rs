@@ -13,7 +13,7 @@
 //!   (python/underwater_arm/errors.py). So every message names the argument.
 
 use crate::errors::{to_py, unnamed};
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyComplex, PyFloat, PyInt, PyString};
 use uwarm_core::error::check_finite;
@@ -335,9 +335,61 @@ pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, usize, 
 /// Joint vectors, one (shape (n,)) or a batch (shape (rows, n)), finite, row-major.
 pub struct Rows {
     /// The entries.
-    pub data: Vec<f64>,
+    pub data: Spare,
     /// `None` for a single vector, `Some(rows)` for a batch.
     pub rows: Option<usize>,
+}
+
+/// Buffers of batched inputs kept for reuse on this thread: at most [`SPARE_COUNT`], none
+/// larger than [`SPARE_BYTES`]. A batch's inputs copied into fresh memory are fresh pages, and
+/// the allocator gives large freed blocks back to the system, so every call faulted them in
+/// again: 436 page faults and a quarter of the CPU time of a 10⁴-row `inverse_dynamics`
+/// (docs/performance.md, 22 Dec evening). The buffers are only ever read while the caller
+/// holds them, so reuse changes no value.
+const SPARE_COUNT: usize = 8;
+const SPARE_BYTES: usize = 64 << 20;
+
+thread_local! {
+    static SPARES: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A buffer from this thread's spares (empty, some capacity), returned to them when dropped.
+pub struct Spare(Vec<f64>);
+
+impl Spare {
+    fn take() -> Spare {
+        Spare(SPARES.with(|s| s.borrow_mut().pop()).unwrap_or_default())
+    }
+}
+
+impl From<Vec<f64>> for Spare {
+    fn from(v: Vec<f64>) -> Spare {
+        Spare(v)
+    }
+}
+
+impl std::ops::Deref for Spare {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.0
+    }
+}
+
+impl Drop for Spare {
+    fn drop(&mut self) {
+        let mut v = std::mem::take(&mut self.0);
+        if v.capacity() == 0 || v.capacity() * 8 > SPARE_BYTES {
+            return;
+        }
+        v.clear();
+        // `try_with`: a buffer dropped while the thread's storage is torn down is just freed.
+        let _ = SPARES.try_with(|s| {
+            let mut s = s.borrow_mut();
+            if s.len() < SPARE_COUNT {
+                s.push(v);
+            }
+        });
+    }
 }
 
 impl Rows {
@@ -357,7 +409,20 @@ pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
         let mut b: Buf = [0.0; uwarm_core::model::MAX_DOF];
         if n <= b.len() {
             read_into(arr.as_any(), name, n, &mut b)?;
-            return Ok(Rows { data: b[..n].to_vec(), rows: None });
+            return Ok(Rows { data: b[..n].to_vec().into(), rows: None });
+        }
+    }
+    if let Ok(arr) = obj.cast::<PyArray2<f64>>() {
+        // SAFETY: as in `read_into`: read and copied at once while we hold the GIL. Row-major
+        // only (`as_slice` also accepts Fortran order, whose slice is column by column).
+        if let (true, true, Ok(s)) = (arr.shape()[1] == n, arr.is_c_contiguous(), unsafe { arr.as_slice() }) {
+            let rows = arr.shape()[0];
+            if let Some(i) = s.iter().position(|v| !v.is_finite()) {
+                return Err(to_py(Error::NonFinite { name: format!("{name}[{}]", i / n.max(1)), index: i % n.max(1), value: s[i] }));
+            }
+            let mut data = Spare::take();
+            data.0.extend_from_slice(s);
+            return Ok(Rows { data, rows: Some(rows) });
         }
     }
     let a = real_array(obj).map_err(|r| r.named(name))?;
@@ -382,7 +447,7 @@ pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
         };
         return Err(to_py(Error::NonFinite { name: label, index: i % n.max(1), value: a.data[i] }));
     }
-    Ok(Rows { data: a.data, rows })
+    Ok(Rows { data: a.data.into(), rows })
 }
 
 /// The common number of rows of batched arguments (`None` if none is batched).

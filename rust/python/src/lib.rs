@@ -340,12 +340,23 @@ impl ArmModel {
                 }
                 Ok(())
             })?;
+            // Each effect's rows gathered into its own array, the six in parallel without the GIL
+            // (serial, this was a fifth of the call).
+            let parts: Vec<Vec<f64>> = py.detach(|| {
+                use rayon::prelude::*;
+                (0..BREAKDOWN_KEYS.len())
+                    .into_par_iter()
+                    .map(|k| {
+                        let mut part = Vec::with_capacity(rows * n);
+                        for r in 0..rows {
+                            part.extend_from_slice(&out[r * 6 * n + k * n..r * 6 * n + (k + 1) * n]);
+                        }
+                        part
+                    })
+                    .collect()
+            });
             let dict = PyDict::new(py);
-            for (k, key) in BREAKDOWN_KEYS.iter().enumerate() {
-                let mut part = Vec::with_capacity(rows * n);
-                for r in 0..rows {
-                    part.extend_from_slice(&out[r * 6 * n + k * n..r * 6 * n + (k + 1) * n]);
-                }
+            for (key, part) in BREAKDOWN_KEYS.iter().zip(parts) {
                 dict.set_item(key, shaped(py, part, &[rows, n])?)?;
             }
             return Ok(dict);
