@@ -85,7 +85,30 @@ fn time_packs(model: &Model) {
         }
     }
     let mut wsp = Workspace::new(model);
-    let n = 100_000;
+    let n = std::env::var("STEP_PARTS_ITERS").ok().and_then(|k| k.parse().ok()).unwrap_or(100_000);
+    if std::env::args().nth(2).as_deref() == Some("effects") {
+        // The inverse-dynamics pack with one effect off at a time (what each costs in a pack).
+        let ins: Vec<pack::RowIn<'_>> = rows.iter().map(|(q, v, a)| (&q[..], &v[..], &a[..])).collect();
+        let mut out = vec![0.0; 4 * model.dof()];
+        set_pack_mode(PackMode::Avx2);
+        let e = model.effects;
+        for (name, effects) in [
+            ("all", e),
+            ("no friction", Effects { friction: false, ..e }),
+            ("no drag", Effects { drag: false, ..e }),
+            ("no added mass", Effects { added_mass: false, ..e }),
+            ("no buoyancy", Effects { buoyancy: false, ..e }),
+            ("dry", Effects::dry()),
+            ("dry frictionless", Effects::dry_frictionless()),
+        ] {
+            let m = model.with_effects(effects);
+            let mut ws = Workspace::new(&m);
+            time(&format!("id pack: {name}"), n, || {
+                black_box(pack::eval(&m, &mut ws, Query::InverseDynamics, black_box(&ins), 25.0, &mut out));
+            });
+        }
+        return;
+    }
     if std::env::args().nth(2).as_deref() == Some("many") {
         // 10⁴ random rows (as benchmarks/bench_batch_analysis.py draws them), 4 per pack, in turn.
         let mut x = 12345u64;

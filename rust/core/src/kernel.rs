@@ -365,8 +365,8 @@ fn from_f64<T: Lane>(x: Vector3<f64>) -> Vector3<T> {
 /// The drag sums (Σ f_k, Σ s_k f_k) of one link's strips for one f64 env (docs/model.md §6),
 /// four strips per instruction: strip k of a group of four in lane k of [`F64x4`], each lane
 /// taking the operations the generic loop takes for that strip (u = P b + s P d, |u|, the weight
-/// times |u| times u, and s times that), then summed strip by strip in the generic loop's order,
-/// a strip at rest skipped. So the same bits as the loop, with a quarter of its square roots,
+/// times |u| times u, and s times that), then summed strip by strip in the generic loop's order.
+/// So the same bits as the loop, with a quarter of its square roots,
 /// whose throughput bounded the drag (docs/performance.md).
 #[inline(always)]
 fn drag_sums_f64(pb: &Vector3<f64>, pd: &Vector3<f64>, strips: &[(f64, f64)], weight: impl Fn(f64) -> f64) -> (Vector3<f64>, Vector3<f64>) {
@@ -385,11 +385,10 @@ fn drag_sums_f64(pb: &Vector3<f64>, pd: &Vector3<f64>, strips: &[(f64, f64)], we
         let speed = u.norm();
         let fk = u * (w * speed);
         let fs = fk * s;
+        // A strip at rest adds ±0, which leaves the sums' bits as they were (see the generic loop).
         for k in 0..group.len() {
-            if speed.extract(k) > 0.0 {
-                fsum += Vector3::new(fk.x.extract(k), fk.y.extract(k), fk.z.extract(k));
-                ssum += Vector3::new(fs.x.extract(k), fs.y.extract(k), fs.z.extract(k));
-            }
+            fsum += Vector3::new(fk.x.extract(k), fk.y.extract(k), fk.z.extract(k));
+            ssum += Vector3::new(fs.x.extract(k), fs.y.extract(k), fs.z.extract(k));
         }
     }
     (fsum, ssum)
@@ -662,6 +661,14 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
                         let s: T = c(s);
                         let u = pb + pd * s;
                         let speed = u.norm();
+                        if crate::scalar::is_f64_or_pack::<T>() {
+                            // At rest (|u| = 0) the strip adds ±0, which leaves a sum's bits as they
+                            // were (a sum of finite terms starting at +0 is never −0): no skip.
+                            let fk = u * (pv.drag_weight(i, wk) * speed);
+                            fsum += fk;
+                            ssum += fk * s;
+                            continue;
+                        }
                         // |u| u is C¹ with zero derivative at u = 0 (where √ is not): skip the strip
                         // (lane by lane: the sums of a lane at rest are kept as they were).
                         let moving = speed.simd_gt(T::zero());

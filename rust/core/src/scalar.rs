@@ -152,7 +152,7 @@ pub fn tanh<T: Lane>(x: T) -> T {
 }
 
 #[inline(always)]
-fn is_f64_or_pack<T: 'static>() -> bool {
+pub(crate) fn is_f64_or_pack<T: 'static>() -> bool {
     use std::any::TypeId;
     TypeId::of::<T>() == TypeId::of::<f64>() || TypeId::of::<T>() == TypeId::of::<F64x4>()
 }
