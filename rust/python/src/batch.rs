@@ -75,8 +75,9 @@ where
     uwarm_core::error::check_allocation("number of rows", rows as f64, bytes).map_err(to_py)?;
     let len = rows * width;
     // Written once per entry without zeroing first: each pack is computed into a buffer on the
-    // stack and copied into its place (zeroing the output first was a serial pass of a tenth of
-    // a 10⁴-row mass-matrix call, docs/performance.md, 22 Dec evening).
+    // stack and copied into its place. Zeroing the output first was a serial pass (with it, a
+    // 10⁴-row mass matrix took 153 ns per row, without it 126; docs/performance.md, 22 Dec,
+    // evening).
     let mut out: Vec<f64> = Vec::with_capacity(len);
     if len == 0 {
         return Ok(out);

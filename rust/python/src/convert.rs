@@ -344,7 +344,7 @@ pub struct Rows {
 /// larger than [`SPARE_BYTES`]. A batch's inputs copied into fresh memory are fresh pages, and
 /// the allocator gives large freed blocks back to the system, so every call faulted them in
 /// again: 436 page faults and a quarter of the CPU time of a 10⁴-row `inverse_dynamics`
-/// (docs/performance.md, 22 Dec evening). The buffers are only ever read while the caller
+/// (docs/performance.md, 22 Dec, evening). The buffers are only ever read while the caller
 /// holds them, so reuse changes no value.
 const SPARE_COUNT: usize = 8;
 const SPARE_BYTES: usize = 64 << 20;

@@ -340,8 +340,8 @@ impl ArmModel {
                 }
                 Ok(())
             })?;
-            // Each effect's rows gathered into its own array, the six in parallel without the GIL
-            // (serial, this was a fifth of the call).
+            // Each effect's rows gathered into its own array: the six in parallel without the GIL,
+            // instead of one after the other with it.
             let parts: Vec<Vec<f64>> = py.detach(|| {
                 use rayon::prelude::*;
                 (0..BREAKDOWN_KEYS.len())
