@@ -112,6 +112,35 @@ def test_simulator_is_deterministic_and_reports_state_disturbance_and_breakdown(
     np.testing.assert_allclose(sum(parts.values()), sim.tau_applied + sim.disturbance, rtol=1e-10, atol=1e-9)
 
 
+def test_rollout_equals_the_steps_one_by_one_in_any_input_layout(paper):
+    # Simulator.rollout copies C-ordered float64 torques at once and hands its outputs to numpy
+    # without copying them; every other layout is read element by element. Each must give the
+    # states that step() gives, bit for bit.
+    rng = np.random.default_rng(3)
+    taus = rng.uniform(-20.0, 20.0, (257, 6))
+    sim = ua.Simulator(paper, disturbance=ua.Disturbance.paper())
+    sim.reset(seed=5, q=Q_C)
+    want_q, want_qd = [], []
+    for tau in taus:
+        state = sim.step(tau)
+        want_q.append(state["q"])
+        want_qd.append(state["qd"])
+    wide = np.zeros((257, 12))
+    wide[:, ::2] = taus
+    for layout in (taus, np.asfortranarray(taus), wide[:, ::2], taus.tolist()):
+        sim.reset(seed=5, q=Q_C)
+        q, qd = sim.rollout(layout)
+        assert q.shape == qd.shape == (257, 6) and q.flags.c_contiguous
+        assert np.array_equal(q, np.array(want_q)) and np.array_equal(qd, np.array(want_qd))
+    sim.reset(seed=5, q=Q_C)
+    q, qd = sim.rollout(np.zeros((0, 6)))
+    assert q.shape == qd.shape == (0, 6)
+    bad = taus.copy()
+    bad[4, 2] = np.inf
+    with pytest.raises(errors.NonFiniteError, match="taus"):
+        sim.rollout(bad)
+
+
 def test_gaussian_disturbance_has_the_papers_standard_deviations(paper):
     sim = ua.Simulator(paper, disturbance=ua.Disturbance.paper())
     sim.reset(seed=11, q=Q_C)

@@ -1,7 +1,7 @@
 //! Bindings of `uwarm_core::ident` (identification) and `uwarm_core::control` (reference
 //! controllers and the fast episode path). Conversion only; the algorithms live in the core.
 
-use crate::convert::{self, matrix, vec_n, PathArg, Text};
+use crate::convert::{self, matrix, to_2d, vec_n, PathArg, Text};
 use crate::errors::{invalid, to_py};
 use crate::{ArmModel, FourierTrajectory};
 use numpy::{PyArray1, PyArray2};
@@ -12,13 +12,6 @@ use uwarm_core::control as ctl;
 use uwarm_core::ident;
 use uwarm_core::{self as core};
 
-fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = (0..r).map(|i| v[i * c..(i + 1) * c].to_vec()).collect();
-    if r == 0 {
-        return Ok(PyArray2::zeros(py, [0, c], false));
-    }
-    PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
-}
 
 /// An identified dynamic model (paper §4.2, docs/model.md §10): the arm's kinematics and the
 /// identified parameter vector δ̂ (14 per joint, non-base entries zero). Evaluates inverse
@@ -138,10 +131,10 @@ fn data_from(q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>, qdd: &Bound<'_, PyAny>
             return Err(to_py(core::Error::SizeMismatch { name: format!("{name} rows"), expected: rows.unwrap_or(0), got: r }));
         }
         match slot {
-            0 => out.q = v,
-            1 => out.qd = v,
-            2 => out.qdd = v,
-            _ => out.tau = v,
+            0 => out.q = v.into_vec(),
+            1 => out.qd = v.into_vec(),
+            2 => out.qdd = v.into_vec(),
+            _ => out.tau = v.into_vec(),
         }
     }
     Ok(out)

@@ -323,13 +323,33 @@ pub fn vec_n(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>>
 }
 
 /// A finite 2-D (rows × cols) array as a row-major Vec, with its shape.
-pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, usize, usize)> {
+pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Spare, usize, usize)> {
+    if let Ok(arr) = obj.cast::<PyArray2<f64>>() {
+        // SAFETY: as in `read_into`: read and copied at once while we hold the GIL (row-major only).
+        if let (true, Ok(s)) = (arr.is_c_contiguous(), unsafe { arr.as_slice() }) {
+            check_finite(name, s).map_err(to_py)?;
+            let mut data = Spare::take();
+            data.0.extend_from_slice(s);
+            return Ok((data, arr.shape()[0], arr.shape()[1]));
+        }
+    }
     let a = real_array(obj).map_err(|r| r.named(name))?;
     if a.ndim != 2 {
         return Err(crate::errors::invalid(name, format!("an array of shape {:?}", a.shape), "a 2-D array"));
     }
     check_finite(name, &a.data).map_err(to_py)?;
-    Ok((a.data, a.shape[0], a.shape[1]))
+    Ok((a.data.into(), a.shape[0], a.shape[1]))
+}
+
+/// The (r, c) float64 array of the row-major entries `v` (r·c of them), by one copy. (Built row
+/// by row, as it was, a 5 000-step rollout's two outputs took 10 000 small allocations.)
+pub fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_slice(py, v).reshape([r, c])
+}
+
+/// [`to_2d`] taking `v` over, without a copy.
+pub fn vec_2d<'py>(py: Python<'py>, v: Vec<f64>, r: usize, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_vec(py, v).reshape([r, c])
 }
 
 /// Joint vectors, one (shape (n,)) or a batch (shape (rows, n)), finite, row-major.
@@ -359,6 +379,11 @@ pub struct Spare(Vec<f64>);
 impl Spare {
     fn take() -> Spare {
         Spare(SPARES.with(|s| s.borrow_mut().pop()).unwrap_or_default())
+    }
+
+    /// The entries as a Vec of their own (the buffer is not returned to the spares).
+    pub fn into_vec(mut self) -> Vec<f64> {
+        std::mem::take(&mut self.0)
     }
 }
 

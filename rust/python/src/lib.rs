@@ -9,7 +9,7 @@ mod env;
 mod errors;
 mod model_based;
 
-use convert::{read_into, vec_n, Buf, Flag, PathArg, Real, Text, Vec3};
+use convert::{read_into, to_2d, vec_2d, vec_n, Buf, Flag, PathArg, Real, Text, Vec3};
 use errors::{invalid, to_py};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -740,7 +740,7 @@ impl FourierTrajectory {
         if q.len() != ac {
             return Err(to_py(core::Error::SizeMismatch { name: "q_init".into(), expected: ac, got: q.len() }));
         }
-        core::FourierTrajectory::new(av, bv, q, base_frequency.0).map(|inner| FourierTrajectory { inner }).map_err(to_py)
+        core::FourierTrajectory::new(av.into_vec(), bv.into_vec(), q, base_frequency.0).map(|inner| FourierTrajectory { inner }).map_err(to_py)
     }
     /// The tracking trajectory of the paper's §4.2/§5: Table 2 × 2.5, q_init = q_c (docs/model.md §9).
     #[staticmethod]
@@ -797,10 +797,6 @@ impl FourierTrajectory {
     }
 }
 
-fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = (0..r).map(|i| v[i * c..(i + 1) * c].to_vec()).collect();
-    PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
-}
 
 /// A simulator over an `ArmModel`: the semi-implicit integrator of docs/model.md §7 at the model's
 /// time step, with torque clipping, disturbance and temperature schedule.
@@ -889,7 +885,7 @@ impl Simulator {
             Ok((qs, vs))
         });
         let (qs, vs) = res.map_err(to_py)?;
-        Ok((to_2d(py, &qs, rows, n)?, to_2d(py, &vs, rows, n)?))
+        Ok((vec_2d(py, qs, rows, n)?, vec_2d(py, vs, rows, n)?))
     }
 
     /// The current state as a dict {"q", "qd", "time", "temperature"}.

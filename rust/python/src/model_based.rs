@@ -3,7 +3,7 @@
 //! only; the algorithms live in the core.
 
 use crate::control::IdentifiedModel;
-use crate::convert::{self, matrix, vec_n};
+use crate::convert::{self, matrix, to_2d, vec_n};
 use crate::errors::{invalid, to_py};
 use crate::ArmModel;
 use numpy::{PyArray1, PyArray2};
@@ -16,13 +16,6 @@ use uwarm_core::control as ctl;
 use uwarm_core::ident::derivatives::DynamicsDerivatives;
 use uwarm_core::{self as core};
 
-fn to_2d<'py>(py: Python<'py>, v: &[f64], r: usize, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    if r == 0 {
-        return Ok(PyArray2::zeros(py, [0, c], false));
-    }
-    let rows: Vec<Vec<f64>> = (0..r).map(|i| v[i * c..(i + 1) * c].to_vec()).collect();
-    PyArray2::from_vec2(py, &rows).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
-}
 
 fn mat<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let (r, c) = m.shape();
