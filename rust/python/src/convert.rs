@@ -360,10 +360,11 @@ pub struct Rows {
     pub rows: Option<usize>,
 }
 
-/// Buffers of batched inputs kept for reuse on this thread: at most [`SPARE_COUNT`], none
-/// larger than [`SPARE_BYTES`]. A batch's inputs copied into fresh memory are fresh pages, and
-/// the allocator gives large freed blocks back to the system, so every call faulted them in
-/// again: 436 page faults and a quarter of the CPU time of a 10⁴-row `inverse_dynamics`
+/// Buffers of batched inputs kept for reuse on this thread: at most [`SPARE_COUNT`] of them,
+/// [`SPARE_BYTES`] in all (so at most 64 MB stays allocated after a call; 10⁶ rows of a 6-DOF
+/// arm are 48 MB an input). A batch's inputs copied into fresh memory are fresh pages, and the
+/// allocator gives large freed blocks back to the system, so every call faulted them in again:
+/// 436 page faults and a quarter of the CPU time of a 10⁴-row `inverse_dynamics`
 /// (docs/performance.md, 22 Dec, evening). The buffers are only ever read while the caller
 /// holds them, so reuse changes no value.
 const SPARE_COUNT: usize = 8;
@@ -403,14 +404,15 @@ impl std::ops::Deref for Spare {
 impl Drop for Spare {
     fn drop(&mut self) {
         let mut v = std::mem::take(&mut self.0);
-        if v.capacity() == 0 || v.capacity() * 8 > SPARE_BYTES {
+        if v.capacity() == 0 {
             return;
         }
         v.clear();
         // `try_with`: a buffer dropped while the thread's storage is torn down is just freed.
         let _ = SPARES.try_with(|s| {
             let mut s = s.borrow_mut();
-            if s.len() < SPARE_COUNT {
+            let kept: usize = s.iter().map(|b| b.capacity() * 8).sum();
+            if s.len() < SPARE_COUNT && kept + v.capacity() * 8 <= SPARE_BYTES {
                 s.push(v);
             }
         });
