@@ -12,7 +12,6 @@ use uwarm_core::control as ctl;
 use uwarm_core::ident;
 use uwarm_core::{self as core};
 
-
 /// An identified dynamic model (paper §4.2, docs/model.md §10): the arm's kinematics and the
 /// identified parameter vector δ̂ (14 per joint, non-base entries zero). Evaluates inverse
 /// dynamics τ̂ = H δ̂ and the mass matrix like an `ArmModel`. Readable TOML on disk.

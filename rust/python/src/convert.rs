@@ -322,7 +322,8 @@ pub fn vec_n(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>>
     Ok(b[..n].to_vec())
 }
 
-/// A finite 2-D (rows × cols) array as a row-major Vec, with its shape.
+/// A finite 2-D (rows × cols) array as row-major entries, with its shape (C-ordered float64
+/// copied at once into a reused buffer, [`Spare`]; any other layout or real dtype element by element).
 pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Spare, usize, usize)> {
     if let Ok(arr) = obj.cast::<PyArray2<f64>>() {
         // SAFETY: as in `read_into`: read and copied at once while we hold the GIL (row-major only).

@@ -797,7 +797,6 @@ impl FourierTrajectory {
     }
 }
 
-
 /// A simulator over an `ArmModel`: the semi-implicit integrator of docs/model.md §7 at the model's
 /// time step, with torque clipping, disturbance and temperature schedule.
 #[pyclass(module = "underwater_arm._core")]
