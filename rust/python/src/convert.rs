@@ -445,9 +445,7 @@ pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
         // only (`as_slice` also accepts Fortran order, whose slice is column by column).
         if let (true, true, Ok(s)) = (arr.shape()[1] == n, arr.is_c_contiguous(), unsafe { arr.as_slice() }) {
             let rows = arr.shape()[0];
-            if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-                return Err(to_py(Error::NonFinite { name: format!("{name}[{}]", i / n.max(1)), index: i % n.max(1), value: s[i] }));
-            }
+            check_rows(name, s, n, Some(rows))?;
             let mut data = Spare::take();
             data.0.extend_from_slice(s);
             return Ok(Rows { data, rows: Some(rows) });
@@ -468,14 +466,22 @@ pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
         2 => return Err(to_py(Error::SizeMismatch { name: format!("{name} columns"), expected: n, got: a.shape[1] })),
         _ => return Err(shape_err()),
     };
-    if let Some(i) = a.data.iter().position(|v| !v.is_finite()) {
-        let label = match rows {
-            Some(_) => format!("{name}[{}]", i / n),
-            None => name.to_string(),
-        };
-        return Err(to_py(Error::NonFinite { name: label, index: i % n.max(1), value: a.data[i] }));
-    }
+    check_rows(name, &a.data, n, rows)?;
     Ok(Rows { data: a.data.into(), rows })
+}
+
+/// Every entry finite; the error names the row of a batch (`q[3]`) and the index in it.
+fn check_rows(name: &str, data: &[f64], n: usize, rows: Option<usize>) -> PyResult<()> {
+    match data.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => {
+            let label = match rows {
+                Some(_) => format!("{name}[{}]", i / n.max(1)),
+                None => name.to_string(),
+            };
+            Err(to_py(Error::NonFinite { name: label, index: i % n.max(1), value: data[i] }))
+        }
+    }
 }
 
 /// The common number of rows of batched arguments (`None` if none is batched).
