@@ -19,7 +19,7 @@ use uwarm_core::{self as core};
 fn mat<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let (r, c) = m.shape();
     let v: Vec<f64> = (0..r).flat_map(|i| (0..c).map(move |j| (i, j))).map(|(i, j)| m[(i, j)]).collect();
-    to_2d(py, &v, r, c)
+    convert::vec_2d(py, v, r, c)
 }
 
 #[derive(Clone)]
