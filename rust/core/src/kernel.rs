@@ -366,8 +366,8 @@ fn from_f64<T: Lane>(x: Vector3<f64>) -> Vector3<T> {
 /// four strips per instruction: strip k of a group of four in lane k of [`F64x4`], each lane
 /// taking the operations the generic loop takes for that strip (u = P b + s P d, |u|, the weight
 /// times |u| times u, and s times that), then summed strip by strip in the generic loop's order.
-/// So the same bits as the loop, with a quarter of its square roots,
-/// whose throughput bounded the drag (docs/performance.md).
+/// So the same bits as the loop, with a quarter of its square roots, whose throughput bounded
+/// the drag (docs/performance.md).
 #[inline(always)]
 fn drag_sums_f64(pb: &Vector3<f64>, pd: &Vector3<f64>, strips: &[(f64, f64)], weight: impl Fn(f64) -> f64) -> (Vector3<f64>, Vector3<f64>) {
     use simba::simd::SimdValue;
