@@ -723,9 +723,12 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
                 m[slot(ADDED)] += Vector3::new(fa[3], fa[4], fa[5]) + w.cross(&ha) + vr.cross(&hl);
             }
         }
-        // Only the slots in use (one unless the effects are kept apart).
-        ws.force[i][..slots].copy_from_slice(&f[..slots]);
-        ws.moment[i][..slots].copy_from_slice(&m[..slots]);
+        // Only the slots in use (one unless the effects are kept apart), entry by entry: four
+        // slots of a pack as `copy_from_slice` were a memcpy call each.
+        for e in 0..slots {
+            ws.force[i][e] = f[e];
+            ws.moment[i][e] = m[e];
+        }
     }
     // Backward recursion, eqs. (9)–(11): forces to the parent, torque = axis · moment.
     for i in (0..n.saturating_sub(1)).rev() {
@@ -746,16 +749,28 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         let rotor = c::<T>(j.armature) * a[i];
         let fric = if eff.friction { j.friction.torque_with(pv.friction_levels(i), v[i], temperature) } else { T::zero() };
         let z = model.z_axes[i];
-        let tq = |e: usize| if z { ws.moment[i][e].z } else { axis.dot(&ws.moment[i][e]) };
+        let mo = &ws.moment[i];
         if pass.separate {
-            let (rb, bu, dr, ad) = (tq(RIGID), tq(BUOY), tq(DRAG), tq(ADDED));
+            let (rb, bu, dr, ad) = (along(z, &axis, &mo[RIGID]), along(z, &axis, &mo[BUOY]), along(z, &axis, &mo[DRAG]), along(z, &axis, &mo[ADDED]));
             if let Some(p) = parts.as_deref_mut() {
                 p[i] = [rb, bu, dr, ad, rotor, fric];
             }
             tau[i] = rb + bu + dr + ad + rotor + fric;
         } else {
-            tau[i] = tq(RIGID) + rotor + fric;
+            tau[i] = along(z, &axis, &mo[RIGID]) + rotor + fric;
         }
+    }
+}
+
+/// The component of a moment along a joint's axis: its z entry for the z axis, axis · m otherwise.
+/// A function, always inlined: as a closure it was left as a call, compiled without the AVX2
+/// features of the pack functions (docs/performance.md, 23 Dec).
+#[inline(always)]
+fn along<T: Lane>(z: bool, axis: &Vector3<T>, m: &Vector3<T>) -> T {
+    if z {
+        m.z
+    } else {
+        axis.dot(m)
     }
 }
 

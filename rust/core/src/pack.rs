@@ -53,12 +53,17 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
     let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
     // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
     // an inverse-dynamics pack).
+    // Each row sliced to N once, so that the loads below need no bounds checks.
     let (mut q, mut v, mut a) = ([AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N]);
     for l in 0..LANES {
         let (rq, rv, ra) = row(l);
+        let rq = &rq[..N];
         for i in 0..N {
             q[i].0[l] = rq[i];
-            if query != Query::MassMatrix {
+        }
+        if query != Query::MassMatrix {
+            let (rv, ra) = (&rv[..N], &ra[..N]);
+            for i in 0..N {
                 v[i].0[l] = rv[i];
                 a[i].0[l] = ra[i];
             }
@@ -69,24 +74,29 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
     let mut failed = [false; LANES];
     let avx2 = pack_mode() == PackMode::Avx2;
     match query {
-        Query::InverseDynamics | Query::Breakdown => {
-            let separate = query == Query::Breakdown;
+        Query::InverseDynamics => {
+            let mut tau = [AutoSimd([0.0; LANES]); N];
+            let pass = Pass { effects: model.effects, gravity: true, separate: false };
+            rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, None);
+            for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
+                let o = &mut o[..N];
+                for i in 0..N {
+                    o[i] = tau[i].0[l];
+                }
+            }
+        }
+        Query::Breakdown => {
             let mut tau = [AutoSimd([0.0; LANES]); N];
             let mut parts = [[AutoSimd([0.0; LANES]); 6]; N];
-            let pass = Pass { effects: model.effects, gravity: true, separate };
-            rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, if separate { Some(&mut parts[..]) } else { None });
+            let pass = Pass { effects: model.effects, gravity: true, separate: true };
+            rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, Some(&mut parts[..]));
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
-                if separate {
-                    // [rigid body, buoyancy, drag, added mass, rotor, friction] per joint, reordered
-                    // as the breakdown's rigid body, rotor, friction, drag, added mass, buoyancy.
-                    for (k, slot) in [0usize, 4, 5, 2, 3, 1].iter().enumerate() {
-                        for i in 0..N {
-                            o[k * N + i] = parts[i][*slot].0[l];
-                        }
-                    }
-                } else {
+                let o = &mut o[..6 * N];
+                // [rigid body, buoyancy, drag, added mass, rotor, friction] per joint, reordered
+                // as the breakdown's rigid body, rotor, friction, drag, added mass, buoyancy.
+                for (k, slot) in [0usize, 4, 5, 2, 3, 1].into_iter().enumerate() {
                     for i in 0..N {
-                        o[i] = tau[i].0[l];
+                        o[k * N + i] = parts[i][slot].0[l];
                     }
                 }
             }
@@ -95,6 +105,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             let mut m = zeros::<F64x4, N, N>();
             crba(avx2, model, ws, &q, m.as_mut_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
+                let o = &mut o[..N * N];
                 for i in 0..N {
                     for j in 0..N {
                         o[i * N + j] = m[(i, j)].0[l];
@@ -115,6 +126,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             let bad = solve(avx2, &m, &mut rhs);
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 failed[l] = bad.0[l];
+                let o = &mut o[..N];
                 for i in 0..N {
                     o[i] = rhs[i].0[l];
                 }

@@ -19,38 +19,18 @@ use uwarm_core::{Data, Error, Model};
 /// Rows per rayon task: big enough that scheduling is negligible next to the dynamics.
 const CHUNK: usize = 64;
 
-/// Evaluate `f(model, data, row, out_row)` for `rows` rows into a (rows × width) buffer,
-/// without the GIL. `what` names the computation in errors (a non-finite result included).
-pub fn run<F>(py: Python<'_>, model: &Model, what: &str, rows: usize, width: usize, f: F) -> PyResult<Vec<f64>>
-where
-    F: Fn(&Model, &mut Data, usize, &mut [f64]) -> uwarm_core::Result<()> + Sync,
-{
-    let bytes = rows as f64 * width as f64 * 8.0;
-    uwarm_core::error::check_allocation("number of rows", rows as f64, bytes).map_err(to_py)?;
-    let mut out = vec![0.0; rows * width];
-    if rows == 0 || width == 0 {
-        return Ok(out);
-    }
-    let res: Vec<uwarm_core::Result<()>> = py.detach(|| {
-        out.par_chunks_mut(CHUNK * width)
-            .enumerate()
-            .map_init(
-                || Data::new(model),
-                |data, (c, chunk)| rows_one_by_one(&f, model, data, what, c * CHUNK, chunk, width),
-            )
-            .collect()
-    });
-    for r in res {
-        r.map_err(to_py)?;
-    }
-    Ok(out)
-}
-
-/// [`run`] with rows taken [`LANES`] at a time as one pack of SIMD lanes
-/// ([`uwarm_core::pack::eval`], docs/model.md §7): the same results bit for bit, and the same
-/// errors. `input(r)` gives row r's (q, q̇, q̈ or τ), read from [`crate::convert::Rows`], which
+/// Evaluate `query` for `rows` rows without the GIL, [`LANES`] rows at a time as one pack of
+/// SIMD lanes ([`uwarm_core::pack::eval`], docs/model.md §7), or row by row by
+/// `f(model, data, row, out_row)` in SIMD mode "off" and for a last row alone: the same results
+/// bit for bit, and the same errors. `what` names the computation in errors (a non-finite result
+/// included). `input(r)` gives row r's (q, q̇, q̈ or τ), read from [`crate::convert::Rows`], which
 /// has checked every entry (finite, dof per row, the row named in its error) before any row is
-/// computed, so no row of a pack is refused here. In SIMD mode "off", exactly [`run`].
+/// computed, so no row of a pack is refused here.
+///
+/// A row's `query.width(dof)` values are `parts` equal parts, and each part goes to an array of
+/// its own (rows × width / parts): one for every query but the breakdown, whose six effects are
+/// six arrays. Gathering them from one (rows × width) array afterwards was a second pass over
+/// all of the output (docs/performance.md, 23 Dec).
 #[allow(clippy::too_many_arguments)]
 pub fn run_packed<'a, F, I>(
     py: Python<'_>,
@@ -58,58 +38,78 @@ pub fn run_packed<'a, F, I>(
     what: &str,
     rows: usize,
     query: Query,
+    parts: usize,
     temperature: f64,
     input: I,
     f: F,
-) -> PyResult<Vec<f64>>
+) -> PyResult<Vec<Vec<f64>>>
 where
     F: Fn(&Model, &mut Data, usize, &mut [f64]) -> uwarm_core::Result<()> + Sync,
     I: Fn(usize) -> RowIn<'a> + Sync,
 {
-    if pack_mode() == PackMode::Off {
-        return run(py, model, what, rows, query.width(model.dof()), f);
-    }
     let n = model.dof();
     let width = query.width(n);
+    let part = width / parts;
     let bytes = rows as f64 * width as f64 * 8.0;
     uwarm_core::error::check_allocation("number of rows", rows as f64, bytes).map_err(to_py)?;
-    let len = rows * width;
-    // Written once per entry without zeroing first: each pack is computed into a buffer on the
-    // stack and copied into its place. Zeroing the output first was a serial pass (with it, a
+    let len = rows * part;
+    // Written once per entry without zeroing first: each pack is computed into a buffer of the
+    // task's own and copied into its place. Zeroing the output first was a serial pass (with it, a
     // 10⁴-row mass matrix took 153 ns per row, without it 126; docs/performance.md, 22 Dec,
     // evening).
-    let mut out: Vec<f64> = Vec::with_capacity(len);
+    let mut outs: Vec<Vec<f64>> = (0..parts).map(|_| Vec::with_capacity(len)).collect();
     if len == 0 {
-        return Ok(out);
+        return Ok(outs);
+    }
+    let packs = pack_mode() != PackMode::Off;
+    // Each task's rows in every output: CHUNK rows of each part.
+    let mut tasks: Vec<Vec<&mut [std::mem::MaybeUninit<f64>]>> = (0..rows.div_ceil(CHUNK)).map(|_| Vec::with_capacity(parts)).collect();
+    for o in outs.iter_mut() {
+        for (t, c) in tasks.iter_mut().zip(o.spare_capacity_mut()[..len].chunks_mut(CHUNK * part)) {
+            t.push(c);
+        }
     }
     let res: Vec<uwarm_core::Result<()>> = py.detach(|| {
-        out.spare_capacity_mut()[..len]
-            .par_chunks_mut(CHUNK * width)
+        tasks
+            .into_par_iter()
             .enumerate()
             .map_init(
-                || (Data::new(model), Workspace::<F64x4>::new(model)),
-                |(data, ws), (c, chunk)| {
-                    let mut buf = [0.0; LANES * MAX_WIDTH];
-                    for (g, group) in chunk.chunks_mut(LANES * width).enumerate() {
-                        let r0 = c * CHUNK + g * LANES;
-                        let k = group.len() / width;
-                        let tmp = &mut buf[..group.len()];
-                        if k > 1 {
+                || (Data::new(model), Workspace::<F64x4>::new(model), vec![0.0; LANES * width]),
+                |(data, ws, buf), (c, mut dest)| {
+                    let r_end = ((c + 1) * CHUNK).min(rows);
+                    for r0 in (c * CHUNK..r_end).step_by(LANES) {
+                        let k = (r_end - r0).min(LANES);
+                        let tmp = &mut buf[..k * width];
+                        if packs && k > 1 {
                             let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
                             let failed = pack::eval(model, ws, query, &ins[..k], temperature, tmp);
-                            for (l, o) in tmp.chunks(width).enumerate() {
-                                let r = r0 + l;
-                                if failed[l] {
-                                    return Err(at_row(Error::NotPositiveDefinite { what: "mass matrix".into() }, what, r));
-                                }
-                                if o.iter().any(|v| !v.is_finite()) {
-                                    uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+                            // The pack's values checked at once (vector instructions); row by
+                            // row only to name the first bad one.
+                            if failed.iter().any(|&f| f) || !crate::convert::all_finite(tmp) {
+                                for (l, o) in tmp.chunks(width).enumerate() {
+                                    let r = r0 + l;
+                                    if failed[l] {
+                                        return Err(at_row(Error::NotPositiveDefinite { what: "mass matrix".into() }, what, r));
+                                    }
+                                    if o.iter().any(|v| !v.is_finite()) {
+                                        uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+                                    }
                                 }
                             }
                         } else {
                             rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
                         }
-                        group.write_copy_of_slice(tmp);
+                        // Row l's part p goes to output p's row r0 + l: in one piece if one part.
+                        let at = (r0 - c * CHUNK) * part;
+                        if let [d] = &mut dest[..] {
+                            d[at..at + tmp.len()].write_copy_of_slice(tmp);
+                        } else {
+                            for (p, d) in dest.iter_mut().enumerate() {
+                                for (to, row) in d[at..at + k * part].chunks_exact_mut(part).zip(tmp.chunks_exact(width)) {
+                                    to.write_copy_of_slice(&row[p * part..(p + 1) * part]);
+                                }
+                            }
+                        }
                     }
                     Ok(())
                 },
@@ -119,17 +119,14 @@ where
     for r in res {
         r.map_err(to_py)?;
     }
-    // SAFETY: every chunk returned Ok, and each wrote all of its entries (`write_copy_of_slice`
-    // of a buffer as long as the chunk), so the first `len` entries are initialised.
-    unsafe { out.set_len(len) };
-    Ok(out)
+    for o in outs.iter_mut() {
+        // SAFETY: every task returned Ok, and each wrote every entry of its rows in every output
+        // (`write_copy_of_slice` of the pack's `part` values per row and output), so the first
+        // `len` entries of each output are initialised.
+        unsafe { o.set_len(len) };
+    }
+    Ok(outs)
 }
-
-/// The widest row of a query: the mass matrix or the breakdown of [`uwarm_core::model::MAX_DOF`] joints.
-const MAX_WIDTH: usize = {
-    let n = uwarm_core::model::MAX_DOF;
-    if n * n > 6 * n { n * n } else { 6 * n }
-};
 
 /// Rows `r0..` of `out` (`width` values each) by `f`, one at a time; stops at the first error
 /// (a non-finite result included).

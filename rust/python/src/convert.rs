@@ -445,9 +445,11 @@ pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
         // only (`as_slice` also accepts Fortran order, whose slice is column by column).
         if let (true, true, Ok(s)) = (arr.shape()[1] == n, arr.is_c_contiguous(), unsafe { arr.as_slice() }) {
             let rows = arr.shape()[0];
-            check_rows(name, s, n, Some(rows))?;
             let mut data = Spare::take();
-            data.0.extend_from_slice(s);
+            if !copy_if_finite(s, &mut data.0) {
+                // Some entry is not finite (the GIL is held, so `s` is as it was): name it.
+                check_rows(name, s, n, Some(rows))?;
+            }
             return Ok(Rows { data, rows: Some(rows) });
         }
     }
@@ -468,6 +470,27 @@ pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
     };
     check_rows(name, &a.data, n, rows)?;
     Ok(Rows { data: a.data.into(), rows })
+}
+
+/// Whether every entry of `s` is finite, without an early exit, so that it compiles to vector
+/// instructions: |v| ≤ MAX fails for ±∞ and NaN, and an OR of integers is reassociable (an early
+/// exit or a sum of floats would stay scalar). A `position` search took 7 instructions an entry.
+#[inline]
+pub fn all_finite(s: &[f64]) -> bool {
+    s.iter().fold(0u64, |bad, v| bad | (!(v.abs() <= f64::MAX) as u64)) == 0
+}
+
+/// Append `s` to `dst` if every entry is finite (true), else false with `dst` in any state: one
+/// pass in blocks that stay in the L1 cache, each checked by [`all_finite`], then copied.
+fn copy_if_finite(s: &[f64], dst: &mut Vec<f64>) -> bool {
+    dst.reserve(s.len());
+    for block in s.chunks(512) {
+        if !all_finite(block) {
+            return false;
+        }
+        dst.extend_from_slice(block);
+    }
+    true
 }
 
 /// Every entry finite; the error names the row of a batch (`q[3]`) and the index in it.

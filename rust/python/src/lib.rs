@@ -299,10 +299,13 @@ impl ArmModel {
             let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
             let input = |r: usize| (q.row(r, n), v.row(r, n), a.row(r, n));
-            let out = batch::run_packed(py, &self.model, "inverse_dynamics", rows, Query::InverseDynamics, t, input, |m, d, r, o| {
+            let out = batch::run_packed(py, &self.model, "inverse_dynamics", rows, Query::InverseDynamics, 1, t, input, |m, d, r, o| {
                 o.copy_from_slice(core::rnea(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?.as_slice());
                 Ok(())
-            })?;
+            })?
+            .into_iter()
+            .next()
+            .unwrap_or_default();
             return shaped(py, out, &[rows, n]);
         }
         let (mut bq, mut bv, mut ba) = (buf(), buf(), buf());
@@ -333,28 +336,14 @@ impl ArmModel {
             let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
             let input = |r: usize| (q.row(r, n), v.row(r, n), a.row(r, n));
-            let out = batch::run_packed(py, &self.model, "torque_breakdown", rows, Query::Breakdown, t, input, |m, d, r, o| {
+            let parts = batch::run_packed(py, &self.model, "torque_breakdown", rows, Query::Breakdown, BREAKDOWN_KEYS.len(), t, input, |m, d, r, o| {
                 let b = core::rnea_breakdown(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?;
                 for (k, part) in breakdown_parts(b).iter().enumerate() {
                     o[k * n..(k + 1) * n].copy_from_slice(part);
                 }
                 Ok(())
             })?;
-            // Each effect's rows gathered into its own array: the six in parallel without the GIL,
-            // instead of one after the other with it.
-            let parts: Vec<Vec<f64>> = py.detach(|| {
-                use rayon::prelude::*;
-                (0..BREAKDOWN_KEYS.len())
-                    .into_par_iter()
-                    .map(|k| {
-                        let mut part = Vec::with_capacity(rows * n);
-                        for r in 0..rows {
-                            part.extend_from_slice(&out[r * 6 * n + k * n..r * 6 * n + (k + 1) * n]);
-                        }
-                        part
-                    })
-                    .collect()
-            });
+            // Each effect straight into its own array (batch::run_packed's parts).
             let dict = PyDict::new(py);
             for (key, part) in BREAKDOWN_KEYS.iter().zip(parts) {
                 dict.set_item(key, shaped(py, part, &[rows, n])?)?;
@@ -381,7 +370,7 @@ impl ArmModel {
             let q = convert::rows(q, "q", n)?;
             let rows = q.rows.unwrap_or(1);
             let input = |r: usize| (q.row(r, n), q.row(r, n), q.row(r, n));
-            let out = batch::run_packed(py, &self.model, "mass_matrix", rows, Query::MassMatrix, 25.0, input, |m, d, r, o| {
+            let out = batch::run_packed(py, &self.model, "mass_matrix", rows, Query::MassMatrix, 1, 25.0, input, |m, d, r, o| {
                 let mm = core::crba(m, d, q.row(r, n))?;
                 for i in 0..n {
                     for j in 0..n {
@@ -389,7 +378,10 @@ impl ArmModel {
                     }
                 }
                 Ok(())
-            })?;
+            })?
+            .into_iter()
+            .next()
+            .unwrap_or_default();
             return shaped(py, out, &[rows, n, n]);
         }
         let mut bq = buf();
@@ -451,10 +443,13 @@ impl ArmModel {
             let (q, v, u) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(tau, "tau", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("tau", &u)])?.unwrap_or(1);
             let input = |r: usize| (q.row(r, n), v.row(r, n), u.row(r, n));
-            let out = batch::run_packed(py, &self.model, "forward_dynamics", rows, Query::ForwardDynamics, t, input, |m, d, r, o| {
+            let out = batch::run_packed(py, &self.model, "forward_dynamics", rows, Query::ForwardDynamics, 1, t, input, |m, d, r, o| {
                 o.copy_from_slice(core::forward_dynamics(m, d, q.row(r, n), v.row(r, n), u.row(r, n), t)?.as_slice());
                 Ok(())
-            })?;
+            })?
+            .into_iter()
+            .next()
+            .unwrap_or_default();
             return shaped(py, out, &[rows, n]);
         }
         let (mut bq, mut bv, mut bt) = (buf(), buf(), buf());
