@@ -45,9 +45,26 @@ pub type RowIn<'a> = (&'a [f64], &'a [f64], &'a [f64]);
 /// output is then not meaningful). `ws` is the caller's pack workspace for `model`.
 pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
     assert!(!rows.is_empty() && rows.len() <= LANES, "pack::eval: 1 to {LANES} rows");
-    crate::with_dof!(model.dof(), N => eval_n::<N>(model, ws, query, rows, temperature, out))
+    crate::with_dof!(model.dof(), N => {
+        #[cfg(target_arch = "x86_64")]
+        if pack_mode() == PackMode::Avx2 {
+            // SAFETY: PackMode::Avx2 is only in force on CPUs with AVX2.
+            return unsafe { eval_n_avx2::<N>(model, ws, query, rows, temperature, out) };
+        }
+        eval_n::<N>(model, ws, query, rows, temperature, out)
+    })
 }
 
+/// [`eval_n`] in the AVX2 build, the gathering of the rows into lanes and the scattering of the
+/// results included: compiled for SSE2 they moved each pack of lanes in two halves, and spent
+/// as many instructions per row as a fifth of the mass matrix (docs/performance.md, 23 Dec).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
+    eval_n::<N>(model, ws, query, rows, temperature, out)
+}
+
+#[inline(always)]
 fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
     // Missing lanes copy row 0 (computed, never written).
     let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
