@@ -148,6 +148,14 @@ def test_batched_mass_matrix_and_breakdown_equal_the_loop(simd):
     # The parts sum to inverse dynamics (the documented identity), row by row.
     np.testing.assert_allclose(sum(b.values()), ARM.inverse_dynamics(q, v, a), rtol=1e-12, atol=1e-9)
     assert ARM.inverse_dynamics(np.zeros((0, N)), np.zeros(N), np.zeros(N)).shape == (0, N)
+    # Each effect is an array of its own, for sizes with a last row alone (1, 5) and none.
+    for rows in (0, 1, 5, 67):
+        b = ARM.torque_breakdown(q[:rows], v[:rows], a[:rows])
+        assert set(b) == {"rigid_body", "rotor", "friction", "drag", "added_mass", "buoyancy"}
+        assert not any(np.shares_memory(b["rigid_body"], part) for k, part in b.items() if k != "rigid_body")
+        for k, part in b.items():
+            assert part.shape == (rows, N) and part.flags.c_contiguous
+            assert np.array_equal(part, np.array([ARM.torque_breakdown(q[i], v[i], a[i])[k] for i in range(rows)]).reshape(rows, N))
 
 
 def test_batched_calls_in_turn_keep_their_results(simd):

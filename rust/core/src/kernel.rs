@@ -725,9 +725,14 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         }
         // Only the slots in use (one unless the effects are kept apart), entry by entry: four
         // slots of a pack as `copy_from_slice` were a memcpy call each.
-        for e in 0..slots {
-            ws.force[i][e] = f[e];
-            ws.moment[i][e] = m[e];
+        if pass.separate {
+            for e in 0..slots {
+                ws.force[i][e] = f[e];
+                ws.moment[i][e] = m[e];
+            }
+        } else {
+            ws.force[i][RIGID] = f[RIGID];
+            ws.moment[i][RIGID] = m[RIGID];
         }
     }
     // Backward recursion, eqs. (9)–(11): forces to the parent, torque = axis · moment.
@@ -749,22 +754,24 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         let rotor = c::<T>(j.armature) * a[i];
         let fric = if eff.friction { j.friction.torque_with(pv.friction_levels(i), v[i], temperature) } else { T::zero() };
         let z = model.z_axes[i];
-        let mo = &ws.moment[i];
+        // The moment's component along the axis. In packs by [`along`], always inlined: as this
+        // closure it was left as a call, compiled without the AVX2 features of the pack functions.
+        // The closure stays for the other scalars: for one f64 it compiled to about 100
+        // instructions fewer per step than `along` (docs/performance.md, 23 Dec).
+        let tq = |e: usize| if crate::scalar::is_pack::<T>() { along(z, &axis, &ws.moment[i][e]) } else if z { ws.moment[i][e].z } else { axis.dot(&ws.moment[i][e]) };
         if pass.separate {
-            let (rb, bu, dr, ad) = (along(z, &axis, &mo[RIGID]), along(z, &axis, &mo[BUOY]), along(z, &axis, &mo[DRAG]), along(z, &axis, &mo[ADDED]));
+            let (rb, bu, dr, ad) = (tq(RIGID), tq(BUOY), tq(DRAG), tq(ADDED));
             if let Some(p) = parts.as_deref_mut() {
                 p[i] = [rb, bu, dr, ad, rotor, fric];
             }
             tau[i] = rb + bu + dr + ad + rotor + fric;
         } else {
-            tau[i] = along(z, &axis, &mo[RIGID]) + rotor + fric;
+            tau[i] = tq(RIGID) + rotor + fric;
         }
     }
 }
 
 /// The component of a moment along a joint's axis: its z entry for the z axis, axis · m otherwise.
-/// A function, always inlined: as a closure it was left as a call, compiled without the AVX2
-/// features of the pack functions (docs/performance.md, 23 Dec).
 #[inline(always)]
 fn along<T: Lane>(z: bool, axis: &Vector3<T>, m: &Vector3<T>) -> T {
     if z {
