@@ -69,8 +69,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
     // Missing lanes copy row 0 (computed, never written).
     let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
     // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
-    // an inverse-dynamics pack).
-    // Each row sliced to N once, so that the loads below need no bounds checks.
+    // an inverse-dynamics pack). Each row is sliced to N once, so the loads need no bounds checks.
     let (mut q, mut v, mut a) = ([AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N]);
     for l in 0..LANES {
         let (rq, rv, ra) = row(l);

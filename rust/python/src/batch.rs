@@ -128,6 +128,11 @@ where
     Ok(outs)
 }
 
+/// The one output of [`run_packed`] with `parts` = 1.
+pub fn one(outs: Vec<Vec<f64>>) -> Vec<f64> {
+    outs.into_iter().next().unwrap_or_default()
+}
+
 /// Rows `r0..` of `out` (`width` values each) by `f`, one at a time; stops at the first error
 /// (a non-finite result included).
 fn rows_one_by_one<F>(f: &F, model: &Model, data: &mut Data, what: &str, r0: usize, out: &mut [f64], width: usize) -> uwarm_core::Result<()>

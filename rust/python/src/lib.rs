@@ -302,10 +302,8 @@ impl ArmModel {
             let out = batch::run_packed(py, &self.model, "inverse_dynamics", rows, Query::InverseDynamics, 1, t, input, |m, d, r, o| {
                 o.copy_from_slice(core::rnea(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?.as_slice());
                 Ok(())
-            })?
-            .into_iter()
-            .next()
-            .unwrap_or_default();
+            })?;
+            let out = batch::one(out);
             return shaped(py, out, &[rows, n]);
         }
         let (mut bq, mut bv, mut ba) = (buf(), buf(), buf());
@@ -378,10 +376,8 @@ impl ArmModel {
                     }
                 }
                 Ok(())
-            })?
-            .into_iter()
-            .next()
-            .unwrap_or_default();
+            })?;
+            let out = batch::one(out);
             return shaped(py, out, &[rows, n, n]);
         }
         let mut bq = buf();
@@ -446,10 +442,8 @@ impl ArmModel {
             let out = batch::run_packed(py, &self.model, "forward_dynamics", rows, Query::ForwardDynamics, 1, t, input, |m, d, r, o| {
                 o.copy_from_slice(core::forward_dynamics(m, d, q.row(r, n), v.row(r, n), u.row(r, n), t)?.as_slice());
                 Ok(())
-            })?
-            .into_iter()
-            .next()
-            .unwrap_or_default();
+            })?;
+            let out = batch::one(out);
             return shaped(py, out, &[rows, n]);
         }
         let (mut bq, mut bv, mut bt) = (buf(), buf(), buf());
