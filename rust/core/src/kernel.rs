@@ -723,9 +723,17 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
                 m[slot(ADDED)] += Vector3::new(fa[3], fa[4], fa[5]) + w.cross(&ha) + vr.cross(&hl);
             }
         }
-        // Only the slots in use (one unless the effects are kept apart).
-        ws.force[i][..slots].copy_from_slice(&f[..slots]);
-        ws.moment[i][..slots].copy_from_slice(&m[..slots]);
+        // Only the slots in use (one unless the effects are kept apart), entry by entry: four
+        // slots of a pack as `copy_from_slice` were a memcpy call each.
+        if pass.separate {
+            for e in 0..slots {
+                ws.force[i][e] = f[e];
+                ws.moment[i][e] = m[e];
+            }
+        } else {
+            ws.force[i][RIGID] = f[RIGID];
+            ws.moment[i][RIGID] = m[RIGID];
+        }
     }
     // Backward recursion, eqs. (9)–(11): forces to the parent, torque = axis · moment.
     for i in (0..n.saturating_sub(1)).rev() {
@@ -746,7 +754,11 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         let rotor = c::<T>(j.armature) * a[i];
         let fric = if eff.friction { j.friction.torque_with(pv.friction_levels(i), v[i], temperature) } else { T::zero() };
         let z = model.z_axes[i];
-        let tq = |e: usize| if z { ws.moment[i][e].z } else { axis.dot(&ws.moment[i][e]) };
+        // The moment's component along the axis. In packs by [`along`], always inlined: as this
+        // closure it was left as a call, compiled without the AVX2 features of the pack functions.
+        // The closure stays for the other scalars: for one f64 it compiled to about 100
+        // instructions fewer per step than `along` (docs/performance.md, 23 Dec).
+        let tq = |e: usize| if crate::scalar::is_pack::<T>() { along(z, &axis, &ws.moment[i][e]) } else if z { ws.moment[i][e].z } else { axis.dot(&ws.moment[i][e]) };
         if pass.separate {
             let (rb, bu, dr, ad) = (tq(RIGID), tq(BUOY), tq(DRAG), tq(ADDED));
             if let Some(p) = parts.as_deref_mut() {
@@ -756,6 +768,16 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         } else {
             tau[i] = tq(RIGID) + rotor + fric;
         }
+    }
+}
+
+/// The component of a moment along a joint's axis: its z entry for the z axis, axis · m otherwise.
+#[inline(always)]
+fn along<T: Lane>(z: bool, axis: &Vector3<T>, m: &Vector3<T>) -> T {
+    if z {
+        m.z
+    } else {
+        axis.dot(m)
     }
 }
 

@@ -45,20 +45,41 @@ pub type RowIn<'a> = (&'a [f64], &'a [f64], &'a [f64]);
 /// output is then not meaningful). `ws` is the caller's pack workspace for `model`.
 pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
     assert!(!rows.is_empty() && rows.len() <= LANES, "pack::eval: 1 to {LANES} rows");
-    crate::with_dof!(model.dof(), N => eval_n::<N>(model, ws, query, rows, temperature, out))
+    crate::with_dof!(model.dof(), N => {
+        #[cfg(target_arch = "x86_64")]
+        if pack_mode() == PackMode::Avx2 {
+            // SAFETY: PackMode::Avx2 is only in force on CPUs with AVX2.
+            return unsafe { eval_n_avx2::<N>(model, ws, query, rows, temperature, out) };
+        }
+        eval_n::<N>(model, ws, query, rows, temperature, out)
+    })
 }
 
+/// [`eval_n`] in the AVX2 build, the gathering of the rows into lanes and the scattering of the
+/// results included: compiled for SSE2 they moved each pack of lanes in two halves, and spent
+/// as many instructions per row as a fifth of the mass matrix (docs/performance.md, 23 Dec).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
+    eval_n::<N>(model, ws, query, rows, temperature, out)
+}
+
+#[inline(always)]
 fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
     // Missing lanes copy row 0 (computed, never written).
     let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
     // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
-    // an inverse-dynamics pack).
+    // an inverse-dynamics pack). Each row is sliced to N once, so the loads need no bounds checks.
     let (mut q, mut v, mut a) = ([AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N]);
     for l in 0..LANES {
         let (rq, rv, ra) = row(l);
+        let rq = &rq[..N];
         for i in 0..N {
             q[i].0[l] = rq[i];
-            if query != Query::MassMatrix {
+        }
+        if query != Query::MassMatrix {
+            let (rv, ra) = (&rv[..N], &ra[..N]);
+            for i in 0..N {
                 v[i].0[l] = rv[i];
                 a[i].0[l] = ra[i];
             }
@@ -69,24 +90,29 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
     let mut failed = [false; LANES];
     let avx2 = pack_mode() == PackMode::Avx2;
     match query {
-        Query::InverseDynamics | Query::Breakdown => {
-            let separate = query == Query::Breakdown;
+        Query::InverseDynamics => {
+            let mut tau = [AutoSimd([0.0; LANES]); N];
+            let pass = Pass { effects: model.effects, gravity: true, separate: false };
+            rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, None);
+            for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
+                let o = &mut o[..N];
+                for i in 0..N {
+                    o[i] = tau[i].0[l];
+                }
+            }
+        }
+        Query::Breakdown => {
             let mut tau = [AutoSimd([0.0; LANES]); N];
             let mut parts = [[AutoSimd([0.0; LANES]); 6]; N];
-            let pass = Pass { effects: model.effects, gravity: true, separate };
-            rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, if separate { Some(&mut parts[..]) } else { None });
+            let pass = Pass { effects: model.effects, gravity: true, separate: true };
+            rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, Some(&mut parts[..]));
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
-                if separate {
-                    // [rigid body, buoyancy, drag, added mass, rotor, friction] per joint, reordered
-                    // as the breakdown's rigid body, rotor, friction, drag, added mass, buoyancy.
-                    for (k, slot) in [0usize, 4, 5, 2, 3, 1].iter().enumerate() {
-                        for i in 0..N {
-                            o[k * N + i] = parts[i][*slot].0[l];
-                        }
-                    }
-                } else {
+                let o = &mut o[..6 * N];
+                // [rigid body, buoyancy, drag, added mass, rotor, friction] per joint, reordered
+                // as the breakdown's rigid body, rotor, friction, drag, added mass, buoyancy.
+                for (k, slot) in [0usize, 4, 5, 2, 3, 1].into_iter().enumerate() {
                     for i in 0..N {
-                        o[i] = tau[i].0[l];
+                        o[k * N + i] = parts[i][slot].0[l];
                     }
                 }
             }
@@ -95,6 +121,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             let mut m = zeros::<F64x4, N, N>();
             crba(avx2, model, ws, &q, m.as_mut_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
+                let o = &mut o[..N * N];
                 for i in 0..N {
                     for j in 0..N {
                         o[i * N + j] = m[(i, j)].0[l];
@@ -115,6 +142,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             let bad = solve(avx2, &m, &mut rhs);
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 failed[l] = bad.0[l];
+                let o = &mut o[..N];
                 for i in 0..N {
                     o[i] = rhs[i].0[l];
                 }
