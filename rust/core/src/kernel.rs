@@ -724,7 +724,9 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
             }
         }
         // Only the slots in use (one unless the effects are kept apart), entry by entry: four
-        // slots of a pack as `copy_from_slice` were a memcpy call each.
+        // slots of a pack as `copy_from_slice` were a memcpy call each. The one slot is stored
+        // apart on purpose: the same loop for both passes (slots = 1) compiled the breakdown's
+        // pack to 5 124 instructions per row against 3 846 (docs/performance.md, 23 Dec).
         if pass.separate {
             for e in 0..slots {
                 ws.force[i][e] = f[e];
