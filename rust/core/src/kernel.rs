@@ -27,7 +27,8 @@ pub struct Workspace<T: Lane> {
     pub rotation: Vec<Matrix3<T>>,
     force: Vec<[Vector3<T>; 4]>,
     moment: Vec<[Vector3<T>; 4]>,
-    composite: Vec<Composite<T>>,
+    /// The CRBA's F_i = I^c_i S_i of each link (force, moment), in its own frame.
+    column: Vec<(Vector3<T>, Vector3<T>)>,
 }
 
 /// The blocks of a symmetric (linear, angular) spatial inertia the CRBA reads:
@@ -58,7 +59,7 @@ impl<T: Lane> Workspace<T> {
             rotation: vec![Matrix3::identity(); n],
             force: vec![[Vector3::zeros(); 4]; n],
             moment: vec![[Vector3::zeros(); 4]; n],
-            composite: vec![Composite { a: Matrix3::zeros(), b: Matrix3::zeros(), c: Matrix3::zeros() }; n],
+            column: vec![(Vector3::zeros(), Vector3::zeros()); n],
         }
     }
 }
@@ -79,6 +80,16 @@ pub trait Varying<T: Lane> {
     fn rigid_inertia(&self, i: usize) -> Matrix6<T>;
     /// The added-mass spatial inertia Λ of link i.
     fn added_mass_inertia(&self, i: usize) -> Matrix6<T>;
+    /// The spatial inertia of link i the CRBA starts from: the rigid body's, plus Λ if added
+    /// mass is on (it is implicit, docs/model.md §6).
+    #[inline(always)]
+    fn crba_inertia(&self, i: usize) -> Matrix6<T> {
+        let mut m = self.rigid_inertia(i);
+        if self.model().effects.added_mass {
+            acc(&mut m, &self.added_mass_inertia(i));
+        }
+        m
+    }
     /// ½ ρ_w C_D D w_k of a strip of link i with weight `wk` (docs/model.md §6).
     fn drag_weight(&self, i: usize, wk: f64) -> T;
     /// The water current in the base frame (m/s).
@@ -175,6 +186,11 @@ impl<T: Lane> Varying<T> for Model {
     #[inline(always)]
     fn added_mass_inertia(&self, i: usize) -> Matrix6<T> {
         c66(&self.added_mass_inertia[i])
+    }
+    /// Precomputed: the sum of two constants, entry by entry, is the same for f64 and for lanes.
+    #[inline(always)]
+    fn crba_inertia(&self, i: usize) -> Matrix6<T> {
+        c66(if self.effects.added_mass { &self.crba_inertia[i] } else { &self.rigid_inertia[i] })
     }
     #[inline(always)]
     fn drag_weight(&self, i: usize, wk: f64) -> T {
@@ -412,6 +428,92 @@ pub(crate) fn is_z(axis: &Vector3<f64>) -> bool {
     axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0
 }
 
+/// A joint's placement translation p by its zero entries (docs/model.md §7, sparse placements),
+/// whose products the kernel skips. A modified-DH row has p = (a, −d sin α, d cos α): p = 0 for
+/// a = d = 0, and p on one axis for most other rows of an arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Shift {
+    /// p = 0.
+    Zero,
+    /// p = s e_k: only entry k is nonzero.
+    Axis(u8, f64),
+    /// Any other p.
+    General,
+}
+
+impl Shift {
+    /// The shift of placement translation `p`.
+    pub(crate) fn of(p: &Vector3<f64>) -> Shift {
+        match (0..3).filter(|&k| p[k] != 0.0).collect::<Vec<_>>()[..] {
+            [] => Shift::Zero,
+            [k] => Shift::Axis(k as u8, p[k]),
+            _ => Shift::General,
+        }
+    }
+}
+
+/// base + p × x, p = s e_K, without the products by p's zeros: (p × x)_K = 0, (p × x)_{K+1} =
+/// −s x_{K+2}, (p × x)_{K+2} = s x_{K+1} (indices mod 3). The same values as the full sum
+/// (base + (0·x − s·x) is base − s·x); a zero may differ in sign.
+#[inline(always)]
+fn add_axis_cross<T: Lane, const K: usize>(s: f64, base: Vector3<T>, x: &Vector3<T>) -> Vector3<T> {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let s: T = c(s);
+    let mut out = base;
+    out[k1] = base[k1] - s * x[k2];
+    out[k2] = base[k2] + s * x[k1];
+    out
+}
+
+/// The velocity and acceleration of a point at p on a body moving with (v, ω) and (a, α), eqs.
+/// (2)–(3): (v + ω × p, a + α × p + ω × (ω × p)), without the products by p's zeros
+/// ([`Shift`]; the same values, a zero may differ in sign).
+#[inline(always)]
+fn transport<T: Lane>(sh: Shift, p: &Vector3<f64>, v: &Vector3<T>, w: &Vector3<T>, a: &Vector3<T>, al: &Vector3<T>) -> (Vector3<T>, Vector3<T>) {
+    match sh {
+        Shift::Zero => (*v, *a),
+        Shift::Axis(0, s) => transport_axis::<T, 0>(s, v, w, a, al),
+        Shift::Axis(1, s) => transport_axis::<T, 1>(s, v, w, a, al),
+        Shift::Axis(_, s) => transport_axis::<T, 2>(s, v, w, a, al),
+        Shift::General => {
+            let p = c3::<T>(p);
+            let wp = w.cross(&p);
+            (v + wp, a + al.cross(&p) + w.cross(&wp))
+        }
+    }
+}
+
+/// [`transport`] for p = s e_K: (x × p)_K = 0, (x × p)_{K+1} = s x_{K+2}, (x × p)_{K+2} =
+/// −s x_{K+1}; and ω × y for y = ω × p, whose entry K is 0, without the products by it.
+#[inline(always)]
+fn transport_axis<T: Lane, const K: usize>(s: f64, v: &Vector3<T>, w: &Vector3<T>, a: &Vector3<T>, al: &Vector3<T>) -> (Vector3<T>, Vector3<T>) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let s: T = c(s);
+    // y = ω × p: y_K = 0, y_{K+1} = s ω_{K+2}, y_{K+2} = −s ω_{K+1}.
+    let (y1, y2) = (s * w[k2], -(s * w[k1]));
+    let mut vel = *v;
+    vel[k1] = v[k1] + y1;
+    vel[k2] = v[k2] + y2;
+    // ω × y: entry K = ω_{K+1} y_{K+2} − ω_{K+2} y_{K+1}; K+1: −ω_K y_{K+2}; K+2: ω_K y_{K+1}.
+    let mut acc = *a;
+    acc[K] = a[K] + (w[k1] * y2 - w[k2] * y1);
+    acc[k1] = (a[k1] + s * al[k2]) - w[K] * y2;
+    acc[k2] = (a[k2] - s * al[k1]) + w[K] * y1;
+    (vel, acc)
+}
+
+/// base + p × x for joint placement translation `p` with [`Shift`] `sh` (as [`add_axis_cross`]).
+#[inline(always)]
+fn add_p_cross<T: Lane>(sh: Shift, p: &Vector3<f64>, base: Vector3<T>, x: &Vector3<T>) -> Vector3<T> {
+    match sh {
+        Shift::Zero => base,
+        Shift::Axis(0, s) => add_axis_cross::<T, 0>(s, base, x),
+        Shift::Axis(1, s) => add_axis_cross::<T, 1>(s, base, x),
+        Shift::Axis(_, s) => add_axis_cross::<T, 2>(s, base, x),
+        Shift::General => base + c3::<T>(p).cross(x),
+    }
+}
+
 /// Where joint i's rotation ^{i−1}R_i = P Rz(q) has its zeros (docs/model.md §7, sparse joint
 /// rotations): `Some(z)` if the axis is z and the placement P is a signed permutation (every
 /// entry exactly 0 or ±1, one ±1 per row and column; a modified-DH α of 0, ±90° or 180°). Then
@@ -585,10 +687,11 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         // the transposed copy or gemv's α·, β· products — which cost for dual numbers).
         let r = &ws.rotation[i];
         let sp = model.sparse_rows[i];
-        let p = c3::<T>(&j.placement_translation);
         let axis = c3::<T>(&j.axis);
         let w_in = rot_tr_mv(sp, r, &w_p);
-        let vel = rot_tr_mv(sp, r, &(v_p + w_p.cross(&p)));
+        // The parent's velocity and acceleration at this frame's origin p (not yet rotated).
+        let (v_at, a_at) = transport(model.shifts[i], &j.placement_translation, &v_p, &w_p, &a_p, &al_p);
+        let vel = rot_tr_mv(sp, r, &v_at);
         let (w, al) = if model.z_axes[i] {
             // Axis z: w_in + z q̇, w_in × (z q̇) = (w_y q̇, −w_x q̇, 0) and + z q̈ without their
             // products by zero (the same values; a zero may differ in sign).
@@ -602,7 +705,7 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
             let wq = axis * v[i];
             (w_in + wq, rot_tr_mv(sp, r, &al_p) + w_in.cross(&wq) + axis * a[i])
         };
-        let acc = rot_tr_mv(sp, r, &(a_p + al_p.cross(&p) + w_p.cross(&w_p.cross(&p))));
+        let acc = rot_tr_mv(sp, r, &a_at);
         g_local = rot_tr_mv(sp, r, &g_local);
         if !still {
             vc = rot_tr_mv(sp, r, &vc);
@@ -741,10 +844,10 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
     for i in (0..n.saturating_sub(1)).rev() {
         let r = ws.rotation[i + 1];
         let sp = model.sparse_rows[i + 1];
-        let p = c3::<T>(&model.joints[i + 1].placement_translation);
+        let (sh, p) = (model.shifts[i + 1], &model.joints[i + 1].placement_translation);
         for e in 0..slots {
             let fc = rot_mv(sp, &r, &ws.force[i + 1][e]);
-            let mc = rot_mv(sp, &r, &ws.moment[i + 1][e]) + p.cross(&fc);
+            let mc = add_p_cross(sh, p, rot_mv(sp, &r, &ws.moment[i + 1][e]), &fc);
             ws.force[i][e] += fc;
             ws.moment[i][e] += mc;
         }
@@ -799,17 +902,69 @@ fn mul_skew<T: Lane>(m: &Matrix3<T>, p: &Vector3<T>) -> Matrix3<T> {
 }
 
 /// Congruence X_iᵀ I X_i: a (linear, angular) spatial inertia of frame i expressed in its
-/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent; added to `parent`.
+/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent (its [`Shift`] `sh`);
+/// added to `parent`. With X_r = R X Rᵀ for each block and P = [p]×: A' = A_r, B' = B_r − A_r P,
+/// C' = C_r + P B_r − (P A_r + B_rᵀ) P.
 #[inline(always)]
-fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, sp: Option<u8>, r: &Matrix3<T>, p: &Vector3<f64>, parent: &mut Composite<T>) {
+fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, sp: Option<u8>, r: &Matrix3<T>, sh: Shift, p: &Vector3<f64>, parent: &mut Composite<T>) {
     let a = rot_congruence(sp, r, &child.a);
     let b = rot_congruence(sp, r, &child.b);
     let cc = rot_congruence(sp, r, &child.c);
-    let p = c3::<T>(p);
-    let pa_bt = skew_mul(&p, &a) + b.transpose();
     acc(&mut parent.a, &a);
-    acc(&mut parent.b, &(b - mul_skew(&a, &p)));
-    acc(&mut parent.c, &(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
+    match sh {
+        Shift::Zero => {
+            acc(&mut parent.b, &b);
+            acc(&mut parent.c, &cc);
+        }
+        Shift::Axis(0, s) => shift_axis::<T, 0>(s, &a, &b, &cc, parent),
+        Shift::Axis(1, s) => shift_axis::<T, 1>(s, &a, &b, &cc, parent),
+        Shift::Axis(_, s) => shift_axis::<T, 2>(s, &a, &b, &cc, parent),
+        Shift::General => {
+            let p = c3::<T>(p);
+            let pa_bt = skew_mul(&p, &a) + b.transpose();
+            acc(&mut parent.b, &(b - mul_skew(&a, &p)));
+            acc(&mut parent.c, &(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
+        }
+    }
+}
+
+/// The B and C updates of [`add_inertia_to_parent`] for p = s e_K, without the products by p's
+/// zeros: (P X)'s row K is 0, its row K+1 is −s X(K+2, ·) and its row K+2 is s X(K+1, ·); (X P)'s
+/// column K is 0, its column K+1 is s X(·, K+2) and its column K+2 is −s X(·, K+1). The same
+/// values as the full products, summed in the same order (a zero may differ in sign).
+#[inline(always)]
+fn shift_axis<T: Lane, const K: usize>(s: f64, a: &Matrix3<T>, b: &Matrix3<T>, cc: &Matrix3<T>, parent: &mut Composite<T>) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let s: T = c(s);
+    // X = P A' + B'ᵀ.
+    let mut x = b.transpose();
+    for col in 0..3 {
+        x[(k1, col)] = x[(k1, col)] - s * a[(k2, col)];
+        x[(k2, col)] = x[(k2, col)] + s * a[(k1, col)];
+    }
+    // B' − A' P.
+    for row in 0..3 {
+        parent.b[(row, K)] += b[(row, K)];
+        parent.b[(row, k1)] += b[(row, k1)] - s * a[(row, k2)];
+        parent.b[(row, k2)] += b[(row, k2)] + s * a[(row, k1)];
+    }
+    // (C' + P B') − X P.
+    for col in 0..3 {
+        for row in 0..3 {
+            let mut t = cc[(row, col)];
+            if row == k1 {
+                t = t - s * b[(k2, col)];
+            } else if row == k2 {
+                t = t + s * b[(k1, col)];
+            }
+            if col == k1 {
+                t = t - s * x[(row, k2)];
+            } else if col == k2 {
+                t = t + s * x[(row, k1)];
+            }
+            parent.c[(row, col)] += t;
+        }
+    }
 }
 
 /// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
@@ -823,33 +978,33 @@ pub fn crba_into<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>,
 pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>, mass: &mut [T]) {
     let model = pv.model();
     let n = model.dof();
-    for i in 0..n {
-        let mut ci = Composite::of(&pv.rigid_inertia(i));
-        if model.effects.added_mass {
-            // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
-            let lam = Composite::of(&pv.added_mass_inertia(i));
-            acc(&mut ci.a, &lam.a);
-            acc(&mut ci.b, &lam.b);
-            acc(&mut ci.c, &lam.c);
+    // The composite inertia of links i..n in frame i, carried from the tip in registers (a serial
+    // chain: link i's parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns.
+    let mut run = Composite::of(&pv.crba_inertia(n - 1));
+    for i in (0..n).rev() {
+        // For axis z, column 2: mv without its products by zero.
+        ws.column[i] = if model.z_axes[i] {
+            (column(&run.b, 2), column(&run.c, 2))
+        } else {
+            let axis = c3::<T>(&model.joints[i].axis);
+            (mv(&run.b, &axis), mv(&run.c, &axis))
+        };
+        if i > 0 {
+            let mut parent = Composite::of(&pv.crba_inertia(i - 1));
+            add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut parent);
+            run = parent;
         }
-        ws.composite[i] = ci;
-    }
-    for i in (1..n).rev() {
-        let child = ws.composite[i];
-        add_inertia_to_parent(&child, model.sparse_rows[i], &ws.rotation[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
     }
     for i in 0..n {
-        let axis = c3::<T>(&model.joints[i].axis);
-        let ic = &ws.composite[i];
-        // For axis z, column 2 and entry z: mv and dot without their products by zero.
+        // For axis z, entry z: dot without its products by zero.
         let dot = |k: usize, m: &Vector3<T>| if model.z_axes[k] { m.z } else { c3::<T>(&model.joints[k].axis).dot(m) };
-        let (mut f, mut m) = if model.z_axes[i] { (column(&ic.b, 2), column(&ic.c, 2)) } else { (mv(&ic.b, &axis), mv(&ic.c, &axis)) };
+        let (mut f, mut m) = ws.column[i];
         // Rotor inertia on the diagonal, eqs. (13), (33).
         mass[i + i * n] = dot(i, &m) + c::<T>(model.joints[i].armature);
         for j in (1..=i).rev() {
-            let (r, sp) = (ws.rotation[j], model.sparse_rows[j]);
-            let fp = rot_mv(sp, &r, &f);
-            m = rot_mv(sp, &r, &m) + c3::<T>(&model.joints[j].placement_translation).cross(&fp);
+            let (r, sp) = (&ws.rotation[j], model.sparse_rows[j]);
+            let fp = rot_mv(sp, r, &f);
+            m = add_p_cross(model.shifts[j], &model.joints[j].placement_translation, rot_mv(sp, r, &m), &fp);
             f = fp;
             let mji = dot(j - 1, &m);
             mass[(j - 1) + i * n] = mji;

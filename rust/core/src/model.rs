@@ -134,6 +134,10 @@ pub struct Model {
     pub(crate) sparse_rows: Vec<Option<u8>>,
     /// Per joint: whether its axis is exactly z (the kernel skips the products by its zeros).
     pub(crate) z_axes: Vec<bool>,
+    /// Per joint: its placement translation's zeros (`kernel::Shift`).
+    pub(crate) shifts: Vec<crate::kernel::Shift>,
+    /// Per link: rigid-body plus added-mass spatial inertia, what the CRBA starts from.
+    pub(crate) crba_inertia: Vec<nalgebra::Matrix6<f64>>,
 }
 
 /// Maximum number of joints.
@@ -248,6 +252,8 @@ impl Model {
             folded: vec![],
             sparse_rows: vec![],
             z_axes: vec![],
+            shifts: vec![],
+            crba_inertia: vec![],
         };
         m.precompute();
         Ok(m)
@@ -256,6 +262,7 @@ impl Model {
     fn precompute(&mut self) {
         self.sparse_rows = self.joints.iter().map(crate::kernel::sparse_row).collect();
         self.z_axes = self.joints.iter().map(|j| crate::kernel::is_z(&j.axis)).collect();
+        self.shifts = self.joints.iter().map(|j| crate::kernel::Shift::of(&j.placement_translation)).collect();
         self.inertia_origin = self.links.iter().map(Link::inertia_origin).collect();
         self.rigid_inertia = self
             .links
@@ -292,6 +299,7 @@ impl Model {
             })
             .collect();
         self.folded = (0..self.links.len()).map(|i| crate::kernel::FoldedBody::of(self, i)).collect();
+        self.crba_inertia = self.rigid_inertia.iter().zip(&self.added_mass_inertia).map(|(r, a)| r + a).collect();
     }
 
     /// Whether the water is still (the current is exactly zero). The Newton–Euler pass then folds
