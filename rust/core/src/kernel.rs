@@ -410,6 +410,132 @@ fn drag_sums_f64(pb: &Vector3<f64>, pd: &Vector3<f64>, strips: &[(f64, f64)], we
     (fsum, ssum)
 }
 
+/// Whether a cylinder lies along a frame axis with its start on that axis: `Some((k, t))` if its
+/// axis is exactly e_k and its start is t e_k (t may be 0), as on every link of the paper arm.
+/// The drag then skips the products by the zeros and ones of u and p₀ ([`drag_on_axis`]).
+pub(crate) fn axial_cylinder(cyl: &crate::hydro::Cylinder) -> Option<(u8, f64)> {
+    let k = (0..3).find(|&k| cyl.axis[k] == 1.0)?;
+    let off_axis_zero = |v: &Vector3<f64>| (0..3).all(|j| j == k || v[j] == 0.0);
+    (off_axis_zero(&cyl.axis) && off_axis_zero(&cyl.start)).then_some((k as u8, cyl.start[k]))
+}
+
+/// The Morison drag of a cylinder along e_K starting at p₀ = t e_K (docs/model.md §6, as the
+/// general loop in [`rnea_into`]), added to the link's force `f` and moment `m`. Across the axis
+/// only entries K+1 and K+2 (mod 3) are nonzero: b = v + ω × p₀ (− v_c), whose projection P b
+/// keeps them; ω × u = (ω_{K+2}, −ω_{K+1}) there; and entry K of each strip's velocity, force
+/// and sum is zero. So each strip takes two entries, and |u| = √(u₁² + u₂²) is the same sum as
+/// the three-entry norm with its zero square. The moment p₀ × Σf + u × Σ s f is
+/// (−(t Σf₂ + Σsf₂), t Σf₁ + Σsf₁) across the axis and 0 along it. The same values as the
+/// general loop (a zero may differ in sign).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn drag_on_axis<T: Lane, V: Varying<T> + ?Sized, const K: usize>(
+    pv: &V,
+    i: usize,
+    t: f64,
+    vel: &Vector3<T>,
+    w: &Vector3<T>,
+    still: bool,
+    vc: &Vector3<T>,
+    f: &mut Vector3<T>,
+    m: &mut Vector3<T>,
+) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let model = pv.model();
+    let tt: T = c(t);
+    let (mut b1, mut b2) = (vel[k1], vel[k2]);
+    if t != 0.0 {
+        b1 = b1 + w[k2] * tt;
+        b2 = b2 - w[k1] * tt;
+    }
+    if !still {
+        b1 = b1 - vc[k1];
+        b2 = b2 - vc[k2];
+    }
+    let (d1, d2) = (w[k2], -w[k1]);
+    let strips = &model.axial_strips[i];
+    let ([f1, f2], [s1, s2]) = if let (Some(b), Some(d)) = (as_f64_pair(b1, b2), as_f64_pair(d1, d2)) {
+        // One env: four strips per instruction, the same bits ([`drag_sums_f64`]).
+        let (fs, ss) = drag_sums_2_f64(b, d, strips, |wk| drag_weight_of(model, i, wk));
+        (from_f64_pair(fs), from_f64_pair(ss))
+    } else {
+        let z = T::zero();
+        let (mut fs, mut ss) = ([z; 2], [z; 2]);
+        for &(s, wk) in strips {
+            let s: T = c(s);
+            let (u1, u2) = (b1 + d1 * s, b2 + d2 * s);
+            let speed = (u1 * u1 + u2 * u2).simd_sqrt();
+            let g = pv.drag_weight(i, wk) * speed;
+            let (g1, g2) = (u1 * g, u2 * g);
+            if crate::scalar::is_f64_or_pack::<T>() {
+                // A strip at rest adds ±0 (see the general loop): no skip.
+                fs = [fs[0] + g1, fs[1] + g2];
+                ss = [ss[0] + g1 * s, ss[1] + g2 * s];
+            } else {
+                // Dual numbers: skip a strip at rest, lane by lane (see the general loop).
+                let moving = speed.simd_gt(T::zero());
+                fs = [(fs[0] + g1).select(moving, fs[0]), (fs[1] + g2).select(moving, fs[1])];
+                ss = [(ss[0] + g1 * s).select(moving, ss[0]), (ss[1] + g2 * s).select(moving, ss[1])];
+            }
+        }
+        (fs, ss)
+    };
+    f[k1] += f1;
+    f[k2] += f2;
+    if t != 0.0 {
+        m[k1] -= tt * f2 + s2;
+        m[k2] += tt * f1 + s1;
+    } else {
+        m[k1] -= s2;
+        m[k2] += s1;
+    }
+}
+
+/// (x, y) as f64 when `T` is f64 (a no-op after monomorphisation).
+#[inline(always)]
+fn as_f64_pair<T: Lane>(x: T, y: T) -> Option<[f64; 2]> {
+    let any = |v: &T| (v as &dyn std::any::Any).downcast_ref::<f64>().copied();
+    Some([any(&x)?, any(&y)?])
+}
+
+/// An f64 pair as `[T; 2]` when `T` is f64 (only called then).
+#[inline(always)]
+fn from_f64_pair<T: Lane>(x: [f64; 2]) -> [T; 2] {
+    let mut out = [T::zero(); 2];
+    for (o, v) in out.iter_mut().zip(x) {
+        if let Some(o) = (o as &mut dyn std::any::Any).downcast_mut::<f64>() {
+            *o = v;
+        }
+    }
+    out
+}
+
+/// [`drag_sums_f64`] for the two entries across a cylinder on a frame axis ([`drag_on_axis`]).
+#[inline(always)]
+fn drag_sums_2_f64(b: [f64; 2], d: [f64; 2], strips: &[(f64, f64)], weight: impl Fn(f64) -> f64) -> ([f64; 2], [f64; 2]) {
+    use simba::simd::{SimdComplexField, SimdValue};
+    let (mut fs, mut ss) = ([0.0; 2], [0.0; 2]);
+    let (b1, b2, d1, d2) = (F64x4::splat(b[0]), F64x4::splat(b[1]), F64x4::splat(d[0]), F64x4::splat(d[1]));
+    for group in strips.chunks(LANES) {
+        let (mut s, mut w) = ([0.0; LANES], [0.0; LANES]);
+        for (k, &(sk, wk)) in group.iter().enumerate() {
+            s[k] = sk;
+            w[k] = weight(wk);
+        }
+        let (s, w) = (simba::simd::AutoSimd(s), simba::simd::AutoSimd(w));
+        let (u1, u2) = (b1 + d1 * s, b2 + d2 * s);
+        let speed = (u1 * u1 + u2 * u2).simd_sqrt();
+        let g = w * speed;
+        let (g1, g2) = (u1 * g, u2 * g);
+        let (h1, h2) = (g1 * s, g2 * s);
+        for k in 0..group.len() {
+            fs = [fs[0] + g1.extract(k), fs[1] + g2.extract(k)];
+            ss = [ss[0] + h1.extract(k), ss[1] + h2.extract(k)];
+        }
+    }
+    (fs, ss)
+}
+
 /// `a` where `cond`, else `b`, lane by lane (for one lane: `if cond { a } else { b }`).
 #[inline(always)]
 fn keep_where<T: Lane>(cond: T::SimdBool, a: Vector3<T>, b: Vector3<T>) -> Vector3<T> {
@@ -744,7 +870,16 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
             }
         }
         if let Some(cyl) = &l.cylinder {
-            if eff.drag {
+            if let (true, Some((k, t))) = (eff.drag, model.axial_cylinders[i]) {
+                // As below, for a cylinder along a frame axis with its start on the axis.
+                let (df, dm) = &mut (f[slot(DRAG)], m[slot(DRAG)]);
+                match k {
+                    0 => drag_on_axis::<T, V, 0>(pv, i, t, &vel, &w, still, &vc, df, dm),
+                    1 => drag_on_axis::<T, V, 1>(pv, i, t, &vel, &w, still, &vc, df, dm),
+                    _ => drag_on_axis::<T, V, 2>(pv, i, t, &vel, &w, still, &vc, df, dm),
+                }
+                (f[slot(DRAG)], m[slot(DRAG)]) = (*df, *dm);
+            } else if eff.drag {
                 // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
                 // Along the axis (r_k = p₀ + s_k u) the strip velocity is affine, v_k = b + s_k d, so
                 // P v_k = P b + s_k P d, and the moment Σ r_k × f_k = p₀ × Σ f_k + u × Σ s_k f_k.

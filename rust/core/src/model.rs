@@ -134,6 +134,8 @@ pub struct Model {
     pub(crate) sparse_rows: Vec<Option<u8>>,
     /// Per joint: whether its axis is exactly z (the kernel skips the products by its zeros).
     pub(crate) z_axes: Vec<bool>,
+    /// Per link: `Some((k, t))` if its cylinder lies along e_k from t e_k (`kernel::axial_cylinder`).
+    pub(crate) axial_cylinders: Vec<Option<(u8, f64)>>,
     /// Per joint: its placement translation's zeros (`kernel::Shift`).
     pub(crate) shifts: Vec<crate::kernel::Shift>,
     /// Per link: rigid-body plus added-mass spatial inertia, what the CRBA starts from.
@@ -253,6 +255,7 @@ impl Model {
             sparse_rows: vec![],
             z_axes: vec![],
             shifts: vec![],
+            axial_cylinders: vec![],
             crba_inertia: vec![],
         };
         m.precompute();
@@ -263,6 +266,7 @@ impl Model {
         self.sparse_rows = self.joints.iter().map(crate::kernel::sparse_row).collect();
         self.z_axes = self.joints.iter().map(|j| crate::kernel::is_z(&j.axis)).collect();
         self.shifts = self.joints.iter().map(|j| crate::kernel::Shift::of(&j.placement_translation)).collect();
+        self.axial_cylinders = self.links.iter().map(|l| l.cylinder.as_ref().and_then(crate::kernel::axial_cylinder)).collect();
         self.inertia_origin = self.links.iter().map(Link::inertia_origin).collect();
         self.rigid_inertia = self
             .links
