@@ -1586,4 +1586,51 @@ mod tests {
         }
     }
 
+    /// The kernel's sparse forms against its full products: the placements by their zeros
+    /// ([`Shift`]) and the drag of cylinders on a frame axis ([`drag_on_axis`]) give the values of
+    /// the full cross products and three-entry strip sums (a zero may differ in sign, so compared
+    /// by value), in still water and in a current, for one f64 and for a pack of lanes.
+    #[test]
+    fn sparse_placements_and_axial_cylinders_equal_the_full_products() {
+        use rand::SeedableRng;
+        use simba::simd::AutoSimd;
+        let paper = crate::config::paper_model();
+        // Not vacuous: the paper arm has every kind (p = 0, p on one axis, a general p).
+        assert!(paper.shifts.contains(&Shift::Zero) && paper.shifts.contains(&Shift::General));
+        assert!(paper.shifts.iter().any(|s| matches!(s, Shift::Axis(..))));
+        assert!(paper.links.iter().zip(&paper.axial_cylinders).all(|(l, a)| l.cylinder.is_some() == a.is_some()));
+        assert!(paper.axial_cylinders.iter().any(|a| a.is_some_and(|(_, t)| t != 0.0)));
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        for model in [paper.clone(), paper.with_current(Vector3::new(0.3, -0.2, 0.1))] {
+            let mut full = model.clone();
+            full.shifts = vec![Shift::General; model.dof()];
+            full.axial_cylinders = vec![None; model.dof()];
+            let (mut ws, mut wf) = (Workspace::<f64>::new(&model), Workspace::<f64>::new(&model));
+            let (mut wl, mut wlf) = (Workspace::<F64x4>::new(&model), Workspace::<F64x4>::new(&model));
+            for _ in 0..200 {
+                let r = |rng: &mut rand::rngs::StdRng, s: f64| (0..6).map(|_| rng.random_range(-s..s)).collect::<Vec<f64>>();
+                let (q, v, a) = (r(&mut rng, 3.0), r(&mut rng, 2.0), r(&mut rng, 5.0));
+                for separate in [false, true] {
+                    let pass = Pass { effects: model.effects, gravity: true, separate };
+                    let (mut t1, mut t2, mut p1, mut p2) = ([0.0; 6], [0.0; 6], [[0.0; 6]; 6], [[0.0; 6]; 6]);
+                    rnea_into(&model, &mut ws, &q, &v, &a, 20.0, pass, &mut t1, Some(&mut p1));
+                    rnea_into(&full, &mut wf, &q, &v, &a, 20.0, pass, &mut t2, Some(&mut p2));
+                    assert_eq!((t1, p1), (t2, p2), "separate {separate}");
+                    // Lane 0 of a pack, the others other states.
+                    let lanes = |x: &[f64], k: f64| x.iter().map(|&x| AutoSimd([x, x * k, -x, x + k])).collect::<Vec<F64x4>>();
+                    let (ql, vl, al) = (lanes(&q, 0.5), lanes(&v, 0.7), lanes(&a, 1.3));
+                    let (mut l1, mut l2) = ([AutoSimd([0.0; 4]); 6], [AutoSimd([0.0; 4]); 6]);
+                    rnea_into(&model, &mut wl, &ql, &vl, &al, AutoSimd([20.0; 4]), pass, &mut l1, None);
+                    rnea_into(&full, &mut wlf, &ql, &vl, &al, AutoSimd([20.0; 4]), pass, &mut l2, None);
+                    assert_eq!(l1.map(|x| x.0), l2.map(|x| x.0), "lanes, separate {separate}");
+                }
+                let (mut m1, mut m2) = ([0.0; 36], [0.0; 36]);
+                joint_rotations(&model, &mut ws, &q);
+                joint_rotations(&full, &mut wf, &q);
+                crba_into(&model, &mut ws, &mut m1);
+                crba_into(&full, &mut wf, &mut m2);
+                assert_eq!(m1, m2);
+            }
+        }
+    }
 }
