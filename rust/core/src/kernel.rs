@@ -29,6 +29,8 @@ pub struct Workspace<T: Lane> {
     moment: Vec<[Vector3<T>; 4]>,
     /// The CRBA's F_i = I^c_i S_i of each link (force, moment), in its own frame.
     column: Vec<(Vector3<T>, Vector3<T>)>,
+    /// The CRBA's composite inertias (packs and dual numbers; see [`crba_body`]).
+    composite: Vec<Composite<T>>,
 }
 
 /// The blocks of a symmetric (linear, angular) spatial inertia the CRBA reads:
@@ -60,6 +62,7 @@ impl<T: Lane> Workspace<T> {
             force: vec![[Vector3::zeros(); 4]; n],
             moment: vec![[Vector3::zeros(); 4]; n],
             column: vec![(Vector3::zeros(), Vector3::zeros()); n],
+            composite: vec![Composite { a: Matrix3::zeros(), b: Matrix3::zeros(), c: Matrix3::zeros() }; n],
         }
     }
 }
@@ -1115,19 +1118,40 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
     let n = model.dof();
     // The composite inertia of links i..n in frame i, carried from the tip in registers (a serial
     // chain: link i's parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns.
-    let mut run = Composite::of(&pv.crba_inertia(n - 1));
-    for i in (0..n).rev() {
-        // For axis z, column 2: mv without its products by zero.
-        ws.column[i] = if model.z_axes[i] {
+    // The composite inertia of links i..n in frame i, from the tip (a serial chain: link i's
+    // parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns. For one f64 the
+    // composite is carried in registers; a pack's 27 lanes of it are not, and there it is kept in
+    // the workspace: each form took about 9 % more time than the other in the other's case
+    // (docs/performance.md, 23 Dec evening). The same operations either way.
+    // For axis z, column 2: mv without its products by zero.
+    let keep = |i: usize, run: &Composite<T>, out: &mut (Vector3<T>, Vector3<T>)| {
+        *out = if model.z_axes[i] {
             (column(&run.b, 2), column(&run.c, 2))
         } else {
             let axis = c3::<T>(&model.joints[i].axis);
             (mv(&run.b, &axis), mv(&run.c, &axis))
         };
-        if i > 0 {
-            let mut parent = Composite::of(&pv.crba_inertia(i - 1));
-            add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut parent);
-            run = parent;
+    };
+    if crate::scalar::is_f64::<T>() {
+        let mut run = Composite::of(&pv.crba_inertia(n - 1));
+        for i in (0..n).rev() {
+            keep(i, &run, &mut ws.column[i]);
+            if i > 0 {
+                let mut parent = Composite::of(&pv.crba_inertia(i - 1));
+                add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut parent);
+                run = parent;
+            }
+        }
+    } else {
+        for i in 0..n {
+            ws.composite[i] = Composite::of(&pv.crba_inertia(i));
+        }
+        for i in (0..n).rev() {
+            let run = ws.composite[i];
+            keep(i, &run, &mut ws.column[i]);
+            if i > 0 {
+                add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
+            }
         }
     }
     for i in 0..n {

@@ -157,6 +157,12 @@ pub(crate) fn is_f64_or_pack<T: 'static>() -> bool {
     TypeId::of::<T>() == TypeId::of::<f64>() || TypeId::of::<T>() == TypeId::of::<F64x4>()
 }
 
+/// Whether `T` is f64: a constant once monomorphised.
+#[inline(always)]
+pub(crate) fn is_f64<T: 'static>() -> bool {
+    std::any::TypeId::of::<T>() == std::any::TypeId::of::<f64>()
+}
+
 /// Whether `T` is a pack of lanes ([`F64x4`]): a constant once monomorphised.
 #[inline(always)]
 pub(crate) fn is_pack<T: 'static>() -> bool {
