@@ -393,19 +393,13 @@ fn drag_sums_f64(pb: &Vector3<f64>, pd: &Vector3<f64>, strips: &[(f64, f64)], we
     let (mut fsum, mut ssum) = (Vector3::zeros(), Vector3::zeros());
     let splat3 = |x: &Vector3<f64>| Vector3::new(F64x4::splat(x.x), F64x4::splat(x.y), F64x4::splat(x.z));
     let (pbv, pdv) = (splat3(pb), splat3(pd));
-    for group in strips.chunks(LANES) {
-        let (mut s, mut w) = ([0.0; LANES], [0.0; LANES]);
-        for (k, &(sk, wk)) in group.iter().enumerate() {
-            s[k] = sk;
-            w[k] = weight(wk);
-        }
-        let (s, w) = (simba::simd::AutoSimd(s), simba::simd::AutoSimd(w));
+    for (s, w, len) in strip_lanes(strips, weight) {
         let u = pbv + pdv * s;
         let speed = u.norm();
         let fk = u * (w * speed);
         let fs = fk * s;
         // A strip at rest adds ±0, which leaves the sums' bits as they were (see the generic loop).
-        for k in 0..group.len() {
+        for k in 0..len {
             fsum += Vector3::new(fk.x.extract(k), fk.y.extract(k), fk.z.extract(k));
             ssum += Vector3::new(fs.x.extract(k), fs.y.extract(k), fs.z.extract(k));
         }
@@ -513,25 +507,33 @@ fn from_f64_pair<T: Lane>(x: [f64; 2]) -> [T; 2] {
     out
 }
 
+/// A link's strips four at a time, as lanes: (s_k, weight(w_k)) for each strip of the group,
+/// zeros in the lanes past its end, and how many strips the group has.
+#[inline(always)]
+fn strip_lanes<'a>(strips: &'a [(f64, f64)], weight: impl Fn(f64) -> f64 + 'a) -> impl Iterator<Item = (F64x4, F64x4, usize)> + 'a {
+    strips.chunks(LANES).map(move |group| {
+        let (mut s, mut w) = ([0.0; LANES], [0.0; LANES]);
+        for (k, &(sk, wk)) in group.iter().enumerate() {
+            s[k] = sk;
+            w[k] = weight(wk);
+        }
+        (simba::simd::AutoSimd(s), simba::simd::AutoSimd(w), group.len())
+    })
+}
+
 /// [`drag_sums_f64`] for the two entries across a cylinder on a frame axis ([`drag_on_axis`]).
 #[inline(always)]
 fn drag_sums_2_f64(b: [f64; 2], d: [f64; 2], strips: &[(f64, f64)], weight: impl Fn(f64) -> f64) -> ([f64; 2], [f64; 2]) {
     use simba::simd::{SimdComplexField, SimdValue};
     let (mut fs, mut ss) = ([0.0; 2], [0.0; 2]);
     let (b1, b2, d1, d2) = (F64x4::splat(b[0]), F64x4::splat(b[1]), F64x4::splat(d[0]), F64x4::splat(d[1]));
-    for group in strips.chunks(LANES) {
-        let (mut s, mut w) = ([0.0; LANES], [0.0; LANES]);
-        for (k, &(sk, wk)) in group.iter().enumerate() {
-            s[k] = sk;
-            w[k] = weight(wk);
-        }
-        let (s, w) = (simba::simd::AutoSimd(s), simba::simd::AutoSimd(w));
+    for (s, w, len) in strip_lanes(strips, weight) {
         let (u1, u2) = (b1 + d1 * s, b2 + d2 * s);
         let speed = (u1 * u1 + u2 * u2).simd_sqrt();
         let g = w * speed;
         let (g1, g2) = (u1 * g, u2 * g);
         let (h1, h2) = (g1 * s, g2 * s);
-        for k in 0..group.len() {
+        for k in 0..len {
             fs = [fs[0] + g1.extract(k), fs[1] + g2.extract(k)];
             ss = [ss[0] + h1.extract(k), ss[1] + h2.extract(k)];
         }
@@ -1120,9 +1122,9 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
     // chain: link i's parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns.
     // The composite inertia of links i..n in frame i, from the tip (a serial chain: link i's
     // parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns. For one f64 the
-    // composite is carried in registers; a pack's 27 lanes of it are not, and there it is kept in
-    // the workspace: each form took about 9 % more time than the other in the other's case
-    // (docs/performance.md, 23 Dec evening). The same operations either way.
+    // composite is carried in registers. A pack's 27 lanes of it spill, so there it is kept in the
+    // workspace: carried, the mass-matrix pack took 40 % longer; kept, the single step took
+    // 10–20 % longer (docs/performance.md, 23 Dec, evening). The same operations either way.
     // For axis z, column 2: mv without its products by zero.
     let keep = |i: usize, run: &Composite<T>, out: &mut (Vector3<T>, Vector3<T>)| {
         *out = if model.z_axes[i] {
