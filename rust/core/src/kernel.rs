@@ -27,6 +27,9 @@ pub struct Workspace<T: Lane> {
     pub rotation: Vec<Matrix3<T>>,
     force: Vec<[Vector3<T>; 4]>,
     moment: Vec<[Vector3<T>; 4]>,
+    /// The CRBA's F_i = I^c_i S_i of each link (force, moment), in its own frame.
+    column: Vec<(Vector3<T>, Vector3<T>)>,
+    /// The CRBA's composite inertias (packs and dual numbers; see [`crba_body`]).
     composite: Vec<Composite<T>>,
 }
 
@@ -58,6 +61,7 @@ impl<T: Lane> Workspace<T> {
             rotation: vec![Matrix3::identity(); n],
             force: vec![[Vector3::zeros(); 4]; n],
             moment: vec![[Vector3::zeros(); 4]; n],
+            column: vec![(Vector3::zeros(), Vector3::zeros()); n],
             composite: vec![Composite { a: Matrix3::zeros(), b: Matrix3::zeros(), c: Matrix3::zeros() }; n],
         }
     }
@@ -79,6 +83,16 @@ pub trait Varying<T: Lane> {
     fn rigid_inertia(&self, i: usize) -> Matrix6<T>;
     /// The added-mass spatial inertia Λ of link i.
     fn added_mass_inertia(&self, i: usize) -> Matrix6<T>;
+    /// The spatial inertia of link i the CRBA starts from: the rigid body's, plus Λ if added
+    /// mass is on (it is implicit, docs/model.md §6).
+    #[inline(always)]
+    fn crba_inertia(&self, i: usize) -> Matrix6<T> {
+        let mut m = self.rigid_inertia(i);
+        if self.model().effects.added_mass {
+            acc(&mut m, &self.added_mass_inertia(i));
+        }
+        m
+    }
     /// ½ ρ_w C_D D w_k of a strip of link i with weight `wk` (docs/model.md §6).
     fn drag_weight(&self, i: usize, wk: f64) -> T;
     /// The water current in the base frame (m/s).
@@ -175,6 +189,11 @@ impl<T: Lane> Varying<T> for Model {
     #[inline(always)]
     fn added_mass_inertia(&self, i: usize) -> Matrix6<T> {
         c66(&self.added_mass_inertia[i])
+    }
+    /// Precomputed: the sum of two constants, entry by entry, is the same for f64 and for lanes.
+    #[inline(always)]
+    fn crba_inertia(&self, i: usize) -> Matrix6<T> {
+        c66(if self.effects.added_mass { &self.crba_inertia[i] } else { &self.rigid_inertia[i] })
     }
     #[inline(always)]
     fn drag_weight(&self, i: usize, wk: f64) -> T {
@@ -374,24 +393,152 @@ fn drag_sums_f64(pb: &Vector3<f64>, pd: &Vector3<f64>, strips: &[(f64, f64)], we
     let (mut fsum, mut ssum) = (Vector3::zeros(), Vector3::zeros());
     let splat3 = |x: &Vector3<f64>| Vector3::new(F64x4::splat(x.x), F64x4::splat(x.y), F64x4::splat(x.z));
     let (pbv, pdv) = (splat3(pb), splat3(pd));
-    for group in strips.chunks(LANES) {
-        let (mut s, mut w) = ([0.0; LANES], [0.0; LANES]);
-        for (k, &(sk, wk)) in group.iter().enumerate() {
-            s[k] = sk;
-            w[k] = weight(wk);
-        }
-        let (s, w) = (simba::simd::AutoSimd(s), simba::simd::AutoSimd(w));
+    for (s, w, len) in strip_lanes(strips, weight) {
         let u = pbv + pdv * s;
         let speed = u.norm();
         let fk = u * (w * speed);
         let fs = fk * s;
         // A strip at rest adds ±0, which leaves the sums' bits as they were (see the generic loop).
-        for k in 0..group.len() {
+        for k in 0..len {
             fsum += Vector3::new(fk.x.extract(k), fk.y.extract(k), fk.z.extract(k));
             ssum += Vector3::new(fs.x.extract(k), fs.y.extract(k), fs.z.extract(k));
         }
     }
     (fsum, ssum)
+}
+
+/// Whether a cylinder lies along a frame axis with its start on that axis: `Some((k, t))` if its
+/// axis is exactly e_k and its start is t e_k (t may be 0), as on every link of the paper arm.
+/// The drag then skips the products by the zeros and ones of u and p₀ ([`drag_on_axis`]).
+pub(crate) fn axial_cylinder(cyl: &crate::hydro::Cylinder) -> Option<(u8, f64)> {
+    let k = (0..3).find(|&k| cyl.axis[k] == 1.0)?;
+    let off_axis_zero = |v: &Vector3<f64>| (0..3).all(|j| j == k || v[j] == 0.0);
+    (off_axis_zero(&cyl.axis) && off_axis_zero(&cyl.start)).then_some((k as u8, cyl.start[k]))
+}
+
+/// The Morison drag of a cylinder along e_K starting at p₀ = t e_K (docs/model.md §6, as the
+/// general loop in [`rnea_into`]), added to the link's force `f` and moment `m`. Across the axis
+/// only entries K+1 and K+2 (mod 3) are nonzero: b = v + ω × p₀ (− v_c), whose projection P b
+/// keeps them; ω × u = (ω_{K+2}, −ω_{K+1}) there; and entry K of each strip's velocity, force
+/// and sum is zero. So each strip takes two entries, and |u| = √(u₁² + u₂²) is the same sum as
+/// the three-entry norm with its zero square. The moment p₀ × Σf + u × Σ s f is
+/// (−(t Σf₂ + Σsf₂), t Σf₁ + Σsf₁) across the axis and 0 along it. The same values as the
+/// general loop (a zero may differ in sign).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn drag_on_axis<T: Lane, V: Varying<T> + ?Sized, const K: usize>(
+    pv: &V,
+    i: usize,
+    t: f64,
+    vel: &Vector3<T>,
+    w: &Vector3<T>,
+    still: bool,
+    vc: &Vector3<T>,
+    f: &mut Vector3<T>,
+    m: &mut Vector3<T>,
+) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let model = pv.model();
+    let tt: T = c(t);
+    let (mut b1, mut b2) = (vel[k1], vel[k2]);
+    if t != 0.0 {
+        b1 = b1 + w[k2] * tt;
+        b2 = b2 - w[k1] * tt;
+    }
+    if !still {
+        b1 = b1 - vc[k1];
+        b2 = b2 - vc[k2];
+    }
+    let (d1, d2) = (w[k2], -w[k1]);
+    let strips = &model.axial_strips[i];
+    let ([f1, f2], [s1, s2]) = if let (Some(b), Some(d)) = (as_f64_pair(b1, b2), as_f64_pair(d1, d2)) {
+        // One env: four strips per instruction, the same bits ([`drag_sums_f64`]).
+        let (fs, ss) = drag_sums_2_f64(b, d, strips, |wk| drag_weight_of(model, i, wk));
+        (from_f64_pair(fs), from_f64_pair(ss))
+    } else {
+        let z = T::zero();
+        let (mut fs, mut ss) = ([z; 2], [z; 2]);
+        for &(s, wk) in strips {
+            let s: T = c(s);
+            let (u1, u2) = (b1 + d1 * s, b2 + d2 * s);
+            let speed = (u1 * u1 + u2 * u2).simd_sqrt();
+            let g = pv.drag_weight(i, wk) * speed;
+            let (g1, g2) = (u1 * g, u2 * g);
+            if crate::scalar::is_f64_or_pack::<T>() {
+                // A strip at rest adds ±0 (see the general loop): no skip.
+                fs = [fs[0] + g1, fs[1] + g2];
+                ss = [ss[0] + g1 * s, ss[1] + g2 * s];
+            } else {
+                // Dual numbers: skip a strip at rest, lane by lane (see the general loop).
+                let moving = speed.simd_gt(T::zero());
+                fs = [(fs[0] + g1).select(moving, fs[0]), (fs[1] + g2).select(moving, fs[1])];
+                ss = [(ss[0] + g1 * s).select(moving, ss[0]), (ss[1] + g2 * s).select(moving, ss[1])];
+            }
+        }
+        (fs, ss)
+    };
+    f[k1] += f1;
+    f[k2] += f2;
+    if t != 0.0 {
+        m[k1] -= tt * f2 + s2;
+        m[k2] += tt * f1 + s1;
+    } else {
+        m[k1] -= s2;
+        m[k2] += s1;
+    }
+}
+
+/// (x, y) as f64 when `T` is f64 (a no-op after monomorphisation).
+#[inline(always)]
+fn as_f64_pair<T: Lane>(x: T, y: T) -> Option<[f64; 2]> {
+    let any = |v: &T| (v as &dyn std::any::Any).downcast_ref::<f64>().copied();
+    Some([any(&x)?, any(&y)?])
+}
+
+/// An f64 pair as `[T; 2]` when `T` is f64 (only called then).
+#[inline(always)]
+fn from_f64_pair<T: Lane>(x: [f64; 2]) -> [T; 2] {
+    let mut out = [T::zero(); 2];
+    for (o, v) in out.iter_mut().zip(x) {
+        if let Some(o) = (o as &mut dyn std::any::Any).downcast_mut::<f64>() {
+            *o = v;
+        }
+    }
+    out
+}
+
+/// A link's strips four at a time, as lanes: (s_k, weight(w_k)) for each strip of the group,
+/// zeros in the lanes past its end, and how many strips the group has.
+#[inline(always)]
+fn strip_lanes<'a>(strips: &'a [(f64, f64)], weight: impl Fn(f64) -> f64 + 'a) -> impl Iterator<Item = (F64x4, F64x4, usize)> + 'a {
+    strips.chunks(LANES).map(move |group| {
+        let (mut s, mut w) = ([0.0; LANES], [0.0; LANES]);
+        for (k, &(sk, wk)) in group.iter().enumerate() {
+            s[k] = sk;
+            w[k] = weight(wk);
+        }
+        (simba::simd::AutoSimd(s), simba::simd::AutoSimd(w), group.len())
+    })
+}
+
+/// [`drag_sums_f64`] for the two entries across a cylinder on a frame axis ([`drag_on_axis`]).
+#[inline(always)]
+fn drag_sums_2_f64(b: [f64; 2], d: [f64; 2], strips: &[(f64, f64)], weight: impl Fn(f64) -> f64) -> ([f64; 2], [f64; 2]) {
+    use simba::simd::{SimdComplexField, SimdValue};
+    let (mut fs, mut ss) = ([0.0; 2], [0.0; 2]);
+    let (b1, b2, d1, d2) = (F64x4::splat(b[0]), F64x4::splat(b[1]), F64x4::splat(d[0]), F64x4::splat(d[1]));
+    for (s, w, len) in strip_lanes(strips, weight) {
+        let (u1, u2) = (b1 + d1 * s, b2 + d2 * s);
+        let speed = (u1 * u1 + u2 * u2).simd_sqrt();
+        let g = w * speed;
+        let (g1, g2) = (u1 * g, u2 * g);
+        let (h1, h2) = (g1 * s, g2 * s);
+        for k in 0..len {
+            fs = [fs[0] + g1.extract(k), fs[1] + g2.extract(k)];
+            ss = [ss[0] + h1.extract(k), ss[1] + h2.extract(k)];
+        }
+    }
+    (fs, ss)
 }
 
 /// `a` where `cond`, else `b`, lane by lane (for one lane: `if cond { a } else { b }`).
@@ -410,6 +557,92 @@ fn keep_where<T: Lane>(cond: T::SimdBool, a: Vector3<T>, b: Vector3<T>) -> Vecto
 #[inline]
 pub(crate) fn is_z(axis: &Vector3<f64>) -> bool {
     axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0
+}
+
+/// A joint's placement translation p by its zero entries (docs/model.md §7, sparse placements),
+/// whose products the kernel skips. A modified-DH row has p = (a, −d sin α, d cos α): p = 0 for
+/// a = d = 0, and p on one axis for most other rows of an arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Shift {
+    /// p = 0.
+    Zero,
+    /// p = s e_k: only entry k is nonzero.
+    Axis(u8, f64),
+    /// Any other p.
+    General,
+}
+
+impl Shift {
+    /// The shift of placement translation `p`.
+    pub(crate) fn of(p: &Vector3<f64>) -> Shift {
+        match (0..3).filter(|&k| p[k] != 0.0).collect::<Vec<_>>()[..] {
+            [] => Shift::Zero,
+            [k] => Shift::Axis(k as u8, p[k]),
+            _ => Shift::General,
+        }
+    }
+}
+
+/// base + p × x, p = s e_K, without the products by p's zeros: (p × x)_K = 0, (p × x)_{K+1} =
+/// −s x_{K+2}, (p × x)_{K+2} = s x_{K+1} (indices mod 3). The same values as the full sum
+/// (base + (0·x − s·x) is base − s·x); a zero may differ in sign.
+#[inline(always)]
+fn add_axis_cross<T: Lane, const K: usize>(s: f64, base: Vector3<T>, x: &Vector3<T>) -> Vector3<T> {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let s: T = c(s);
+    let mut out = base;
+    out[k1] = base[k1] - s * x[k2];
+    out[k2] = base[k2] + s * x[k1];
+    out
+}
+
+/// The velocity and acceleration of a point at p on a body moving with (v, ω) and (a, α), eqs.
+/// (2)–(3): (v + ω × p, a + α × p + ω × (ω × p)), without the products by p's zeros
+/// ([`Shift`]; the same values, a zero may differ in sign).
+#[inline(always)]
+fn transport<T: Lane>(sh: Shift, p: &Vector3<f64>, v: &Vector3<T>, w: &Vector3<T>, a: &Vector3<T>, al: &Vector3<T>) -> (Vector3<T>, Vector3<T>) {
+    match sh {
+        Shift::Zero => (*v, *a),
+        Shift::Axis(0, s) => transport_axis::<T, 0>(s, v, w, a, al),
+        Shift::Axis(1, s) => transport_axis::<T, 1>(s, v, w, a, al),
+        Shift::Axis(_, s) => transport_axis::<T, 2>(s, v, w, a, al),
+        Shift::General => {
+            let p = c3::<T>(p);
+            let wp = w.cross(&p);
+            (v + wp, a + al.cross(&p) + w.cross(&wp))
+        }
+    }
+}
+
+/// [`transport`] for p = s e_K: (x × p)_K = 0, (x × p)_{K+1} = s x_{K+2}, (x × p)_{K+2} =
+/// −s x_{K+1}; and ω × y for y = ω × p, whose entry K is 0, without the products by it.
+#[inline(always)]
+fn transport_axis<T: Lane, const K: usize>(s: f64, v: &Vector3<T>, w: &Vector3<T>, a: &Vector3<T>, al: &Vector3<T>) -> (Vector3<T>, Vector3<T>) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let s: T = c(s);
+    // y = ω × p: y_K = 0, y_{K+1} = s ω_{K+2}, y_{K+2} = −s ω_{K+1}.
+    let (y1, y2) = (s * w[k2], -(s * w[k1]));
+    let mut vel = *v;
+    vel[k1] = v[k1] + y1;
+    vel[k2] = v[k2] + y2;
+    // ω × y: entry K = ω_{K+1} y_{K+2} − ω_{K+2} y_{K+1}; K+1: −ω_K y_{K+2}; K+2: ω_K y_{K+1}.
+    let mut acc = *a;
+    acc[K] = a[K] + (w[k1] * y2 - w[k2] * y1);
+    acc[k1] = (a[k1] + s * al[k2]) - w[K] * y2;
+    acc[k2] = (a[k2] - s * al[k1]) + w[K] * y1;
+    (vel, acc)
+}
+
+/// base + p × x for joint placement translation `p` with [`Shift`] `sh` (as [`add_axis_cross`]).
+#[inline(always)]
+fn add_p_cross<T: Lane>(sh: Shift, p: &Vector3<f64>, base: Vector3<T>, x: &Vector3<T>) -> Vector3<T> {
+    match sh {
+        Shift::Zero => base,
+        Shift::Axis(0, s) => add_axis_cross::<T, 0>(s, base, x),
+        Shift::Axis(1, s) => add_axis_cross::<T, 1>(s, base, x),
+        Shift::Axis(_, s) => add_axis_cross::<T, 2>(s, base, x),
+        Shift::General => base + c3::<T>(p).cross(x),
+    }
 }
 
 /// Where joint i's rotation ^{i−1}R_i = P Rz(q) has its zeros (docs/model.md §7, sparse joint
@@ -585,10 +818,11 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         // the transposed copy or gemv's α·, β· products — which cost for dual numbers).
         let r = &ws.rotation[i];
         let sp = model.sparse_rows[i];
-        let p = c3::<T>(&j.placement_translation);
         let axis = c3::<T>(&j.axis);
         let w_in = rot_tr_mv(sp, r, &w_p);
-        let vel = rot_tr_mv(sp, r, &(v_p + w_p.cross(&p)));
+        // The parent's velocity and acceleration at this frame's origin p (not yet rotated).
+        let (v_at, a_at) = transport(model.shifts[i], &j.placement_translation, &v_p, &w_p, &a_p, &al_p);
+        let vel = rot_tr_mv(sp, r, &v_at);
         let (w, al) = if model.z_axes[i] {
             // Axis z: w_in + z q̇, w_in × (z q̇) = (w_y q̇, −w_x q̇, 0) and + z q̈ without their
             // products by zero (the same values; a zero may differ in sign).
@@ -602,7 +836,7 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
             let wq = axis * v[i];
             (w_in + wq, rot_tr_mv(sp, r, &al_p) + w_in.cross(&wq) + axis * a[i])
         };
-        let acc = rot_tr_mv(sp, r, &(a_p + al_p.cross(&p) + w_p.cross(&w_p.cross(&p))));
+        let acc = rot_tr_mv(sp, r, &a_at);
         g_local = rot_tr_mv(sp, r, &g_local);
         if !still {
             vc = rot_tr_mv(sp, r, &vc);
@@ -641,7 +875,16 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
             }
         }
         if let Some(cyl) = &l.cylinder {
-            if eff.drag {
+            if let (true, Some((k, t))) = (eff.drag, model.axial_cylinders[i]) {
+                // As below, for a cylinder along a frame axis with its start on the axis.
+                let (df, dm) = &mut (f[slot(DRAG)], m[slot(DRAG)]);
+                match k {
+                    0 => drag_on_axis::<T, V, 0>(pv, i, t, &vel, &w, still, &vc, df, dm),
+                    1 => drag_on_axis::<T, V, 1>(pv, i, t, &vel, &w, still, &vc, df, dm),
+                    _ => drag_on_axis::<T, V, 2>(pv, i, t, &vel, &w, still, &vc, df, dm),
+                }
+                (f[slot(DRAG)], m[slot(DRAG)]) = (*df, *dm);
+            } else if eff.drag {
                 // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
                 // Along the axis (r_k = p₀ + s_k u) the strip velocity is affine, v_k = b + s_k d, so
                 // P v_k = P b + s_k P d, and the moment Σ r_k × f_k = p₀ × Σ f_k + u × Σ s_k f_k.
@@ -741,10 +984,10 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
     for i in (0..n.saturating_sub(1)).rev() {
         let r = ws.rotation[i + 1];
         let sp = model.sparse_rows[i + 1];
-        let p = c3::<T>(&model.joints[i + 1].placement_translation);
+        let (sh, p) = (model.shifts[i + 1], &model.joints[i + 1].placement_translation);
         for e in 0..slots {
             let fc = rot_mv(sp, &r, &ws.force[i + 1][e]);
-            let mc = rot_mv(sp, &r, &ws.moment[i + 1][e]) + p.cross(&fc);
+            let mc = add_p_cross(sh, p, rot_mv(sp, &r, &ws.moment[i + 1][e]), &fc);
             ws.force[i][e] += fc;
             ws.moment[i][e] += mc;
         }
@@ -799,17 +1042,69 @@ fn mul_skew<T: Lane>(m: &Matrix3<T>, p: &Vector3<T>) -> Matrix3<T> {
 }
 
 /// Congruence X_iᵀ I X_i: a (linear, angular) spatial inertia of frame i expressed in its
-/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent; added to `parent`.
+/// parent frame, with ^{i−1}R_i = r and the origin of i at p in the parent (its [`Shift`] `sh`);
+/// added to `parent`. With X_r = R X Rᵀ for each block and P = [p]×: A' = A_r, B' = B_r − A_r P,
+/// C' = C_r + P B_r − (P A_r + B_rᵀ) P.
 #[inline(always)]
-fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, sp: Option<u8>, r: &Matrix3<T>, p: &Vector3<f64>, parent: &mut Composite<T>) {
+fn add_inertia_to_parent<T: Lane>(child: &Composite<T>, sp: Option<u8>, r: &Matrix3<T>, sh: Shift, p: &Vector3<f64>, parent: &mut Composite<T>) {
     let a = rot_congruence(sp, r, &child.a);
     let b = rot_congruence(sp, r, &child.b);
     let cc = rot_congruence(sp, r, &child.c);
-    let p = c3::<T>(p);
-    let pa_bt = skew_mul(&p, &a) + b.transpose();
     acc(&mut parent.a, &a);
-    acc(&mut parent.b, &(b - mul_skew(&a, &p)));
-    acc(&mut parent.c, &(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
+    match sh {
+        Shift::Zero => {
+            acc(&mut parent.b, &b);
+            acc(&mut parent.c, &cc);
+        }
+        Shift::Axis(0, s) => shift_axis::<T, 0>(s, &a, &b, &cc, parent),
+        Shift::Axis(1, s) => shift_axis::<T, 1>(s, &a, &b, &cc, parent),
+        Shift::Axis(_, s) => shift_axis::<T, 2>(s, &a, &b, &cc, parent),
+        Shift::General => {
+            let p = c3::<T>(p);
+            let pa_bt = skew_mul(&p, &a) + b.transpose();
+            acc(&mut parent.b, &(b - mul_skew(&a, &p)));
+            acc(&mut parent.c, &(cc + skew_mul(&p, &b) - mul_skew(&pa_bt, &p)));
+        }
+    }
+}
+
+/// The B and C updates of [`add_inertia_to_parent`] for p = s e_K, without the products by p's
+/// zeros: (P X)'s row K is 0, its row K+1 is −s X(K+2, ·) and its row K+2 is s X(K+1, ·); (X P)'s
+/// column K is 0, its column K+1 is s X(·, K+2) and its column K+2 is −s X(·, K+1). The same
+/// values as the full products, summed in the same order (a zero may differ in sign).
+#[inline(always)]
+fn shift_axis<T: Lane, const K: usize>(s: f64, a: &Matrix3<T>, b: &Matrix3<T>, cc: &Matrix3<T>, parent: &mut Composite<T>) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let s: T = c(s);
+    // X = P A' + B'ᵀ.
+    let mut x = b.transpose();
+    for col in 0..3 {
+        x[(k1, col)] = x[(k1, col)] - s * a[(k2, col)];
+        x[(k2, col)] = x[(k2, col)] + s * a[(k1, col)];
+    }
+    // B' − A' P.
+    for row in 0..3 {
+        parent.b[(row, K)] += b[(row, K)];
+        parent.b[(row, k1)] += b[(row, k1)] - s * a[(row, k2)];
+        parent.b[(row, k2)] += b[(row, k2)] + s * a[(row, k1)];
+    }
+    // (C' + P B') − X P.
+    for col in 0..3 {
+        for row in 0..3 {
+            let mut t = cc[(row, col)];
+            if row == k1 {
+                t = t - s * b[(k2, col)];
+            } else if row == k2 {
+                t = t + s * b[(k1, col)];
+            }
+            if col == k1 {
+                t = t - s * x[(row, k2)];
+            } else if col == k2 {
+                t = t + s * x[(row, k1)];
+            }
+            parent.c[(row, col)] += t;
+        }
+    }
 }
 
 /// Composite-rigid-body algorithm after [`joint_rotations`] (uses `ws.rotation`): the mass
@@ -823,33 +1118,54 @@ pub fn crba_into<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>,
 pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>, mass: &mut [T]) {
     let model = pv.model();
     let n = model.dof();
-    for i in 0..n {
-        let mut ci = Composite::of(&pv.rigid_inertia(i));
-        if model.effects.added_mass {
-            // Added mass is implicit: Λ joins the link's spatial inertia (docs/model.md §6).
-            let lam = Composite::of(&pv.added_mass_inertia(i));
-            acc(&mut ci.a, &lam.a);
-            acc(&mut ci.b, &lam.b);
-            acc(&mut ci.c, &lam.c);
+    // The composite inertia of links i..n in frame i, carried from the tip in registers (a serial
+    // chain: link i's parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns.
+    // The composite inertia of links i..n in frame i, from the tip (a serial chain: link i's
+    // parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns. For one f64 the
+    // composite is carried in registers. A pack's 27 lanes of it spill, so there it is kept in the
+    // workspace: carried, the mass-matrix pack took 40 % longer; kept, the single step took
+    // 10–20 % longer (docs/performance.md, 23 Dec, evening). The same operations either way.
+    // For axis z, column 2: mv without its products by zero.
+    let keep = |i: usize, run: &Composite<T>, out: &mut (Vector3<T>, Vector3<T>)| {
+        *out = if model.z_axes[i] {
+            (column(&run.b, 2), column(&run.c, 2))
+        } else {
+            let axis = c3::<T>(&model.joints[i].axis);
+            (mv(&run.b, &axis), mv(&run.c, &axis))
+        };
+    };
+    if crate::scalar::is_f64::<T>() {
+        let mut run = Composite::of(&pv.crba_inertia(n - 1));
+        for i in (0..n).rev() {
+            keep(i, &run, &mut ws.column[i]);
+            if i > 0 {
+                let mut parent = Composite::of(&pv.crba_inertia(i - 1));
+                add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut parent);
+                run = parent;
+            }
         }
-        ws.composite[i] = ci;
-    }
-    for i in (1..n).rev() {
-        let child = ws.composite[i];
-        add_inertia_to_parent(&child, model.sparse_rows[i], &ws.rotation[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
+    } else {
+        for i in 0..n {
+            ws.composite[i] = Composite::of(&pv.crba_inertia(i));
+        }
+        for i in (0..n).rev() {
+            let run = ws.composite[i];
+            keep(i, &run, &mut ws.column[i]);
+            if i > 0 {
+                add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
+            }
+        }
     }
     for i in 0..n {
-        let axis = c3::<T>(&model.joints[i].axis);
-        let ic = &ws.composite[i];
-        // For axis z, column 2 and entry z: mv and dot without their products by zero.
+        // For axis z, entry z: dot without its products by zero.
         let dot = |k: usize, m: &Vector3<T>| if model.z_axes[k] { m.z } else { c3::<T>(&model.joints[k].axis).dot(m) };
-        let (mut f, mut m) = if model.z_axes[i] { (column(&ic.b, 2), column(&ic.c, 2)) } else { (mv(&ic.b, &axis), mv(&ic.c, &axis)) };
+        let (mut f, mut m) = ws.column[i];
         // Rotor inertia on the diagonal, eqs. (13), (33).
         mass[i + i * n] = dot(i, &m) + c::<T>(model.joints[i].armature);
         for j in (1..=i).rev() {
-            let (r, sp) = (ws.rotation[j], model.sparse_rows[j]);
-            let fp = rot_mv(sp, &r, &f);
-            m = rot_mv(sp, &r, &m) + c3::<T>(&model.joints[j].placement_translation).cross(&fp);
+            let (r, sp) = (&ws.rotation[j], model.sparse_rows[j]);
+            let fp = rot_mv(sp, r, &f);
+            m = add_p_cross(model.shifts[j], &model.joints[j].placement_translation, rot_mv(sp, r, &m), &fp);
             f = fp;
             let mji = dot(j - 1, &m);
             mass[(j - 1) + i * n] = mji;
@@ -1296,4 +1612,51 @@ mod tests {
         }
     }
 
+    /// The kernel's sparse forms against its full products: the placements by their zeros
+    /// ([`Shift`]) and the drag of cylinders on a frame axis ([`drag_on_axis`]) give the values of
+    /// the full cross products and three-entry strip sums (a zero may differ in sign, so compared
+    /// by value), in still water and in a current, for one f64 and for a pack of lanes.
+    #[test]
+    fn sparse_placements_and_axial_cylinders_equal_the_full_products() {
+        use rand::SeedableRng;
+        use simba::simd::AutoSimd;
+        let paper = crate::config::paper_model();
+        // Not vacuous: the paper arm has every kind (p = 0, p on one axis, a general p).
+        assert!(paper.shifts.contains(&Shift::Zero) && paper.shifts.contains(&Shift::General));
+        assert!(paper.shifts.iter().any(|s| matches!(s, Shift::Axis(..))));
+        assert!(paper.links.iter().zip(&paper.axial_cylinders).all(|(l, a)| l.cylinder.is_some() == a.is_some()));
+        assert!(paper.axial_cylinders.iter().any(|a| a.is_some_and(|(_, t)| t != 0.0)));
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        for model in [paper.clone(), paper.with_current(Vector3::new(0.3, -0.2, 0.1))] {
+            let mut full = model.clone();
+            full.shifts = vec![Shift::General; model.dof()];
+            full.axial_cylinders = vec![None; model.dof()];
+            let (mut ws, mut wf) = (Workspace::<f64>::new(&model), Workspace::<f64>::new(&model));
+            let (mut wl, mut wlf) = (Workspace::<F64x4>::new(&model), Workspace::<F64x4>::new(&model));
+            for _ in 0..200 {
+                let r = |rng: &mut rand::rngs::StdRng, s: f64| (0..6).map(|_| rng.random_range(-s..s)).collect::<Vec<f64>>();
+                let (q, v, a) = (r(&mut rng, 3.0), r(&mut rng, 2.0), r(&mut rng, 5.0));
+                for separate in [false, true] {
+                    let pass = Pass { effects: model.effects, gravity: true, separate };
+                    let (mut t1, mut t2, mut p1, mut p2) = ([0.0; 6], [0.0; 6], [[0.0; 6]; 6], [[0.0; 6]; 6]);
+                    rnea_into(&model, &mut ws, &q, &v, &a, 20.0, pass, &mut t1, Some(&mut p1));
+                    rnea_into(&full, &mut wf, &q, &v, &a, 20.0, pass, &mut t2, Some(&mut p2));
+                    assert_eq!((t1, p1), (t2, p2), "separate {separate}");
+                    // Lane 0 of a pack, the others other states.
+                    let lanes = |x: &[f64], k: f64| x.iter().map(|&x| AutoSimd([x, x * k, -x, x + k])).collect::<Vec<F64x4>>();
+                    let (ql, vl, al) = (lanes(&q, 0.5), lanes(&v, 0.7), lanes(&a, 1.3));
+                    let (mut l1, mut l2) = ([AutoSimd([0.0; 4]); 6], [AutoSimd([0.0; 4]); 6]);
+                    rnea_into(&model, &mut wl, &ql, &vl, &al, AutoSimd([20.0; 4]), pass, &mut l1, None);
+                    rnea_into(&full, &mut wlf, &ql, &vl, &al, AutoSimd([20.0; 4]), pass, &mut l2, None);
+                    assert_eq!(l1.map(|x| x.0), l2.map(|x| x.0), "lanes, separate {separate}");
+                }
+                let (mut m1, mut m2) = ([0.0; 36], [0.0; 36]);
+                joint_rotations(&model, &mut ws, &q);
+                joint_rotations(&full, &mut wf, &q);
+                crba_into(&model, &mut ws, &mut m1);
+                crba_into(&full, &mut wf, &mut m2);
+                assert_eq!(m1, m2);
+            }
+        }
+    }
 }
