@@ -877,13 +877,12 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         if let Some(cyl) = &l.cylinder {
             if let (true, Some((k, t))) = (eff.drag, model.axial_cylinders[i]) {
                 // As below, for a cylinder along a frame axis with its start on the axis.
-                let (df, dm) = &mut (f[slot(DRAG)], m[slot(DRAG)]);
+                let (df, dm) = (&mut f[slot(DRAG)], &mut m[slot(DRAG)]);
                 match k {
                     0 => drag_on_axis::<T, V, 0>(pv, i, t, &vel, &w, still, &vc, df, dm),
                     1 => drag_on_axis::<T, V, 1>(pv, i, t, &vel, &w, still, &vc, df, dm),
                     _ => drag_on_axis::<T, V, 2>(pv, i, t, &vel, &w, still, &vc, df, dm),
                 }
-                (f[slot(DRAG)], m[slot(DRAG)]) = (*df, *dm);
             } else if eff.drag {
                 // Morison drag per strip, docs/model.md §6: the joint supplies +½ρ C_D D |P v_k| P v_k w_k.
                 // Along the axis (r_k = p₀ + s_k u) the strip velocity is affine, v_k = b + s_k d, so
