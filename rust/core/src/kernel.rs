@@ -1117,14 +1117,12 @@ pub fn crba_into<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>,
 pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Workspace<T>, mass: &mut [T]) {
     let model = pv.model();
     let n = model.dof();
-    // The composite inertia of links i..n in frame i, carried from the tip in registers (a serial
-    // chain: link i's parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns.
     // The composite inertia of links i..n in frame i, from the tip (a serial chain: link i's
     // parent is i − 1); of each only F_i = I^c_i S_i is kept, for the columns. For one f64 the
     // composite is carried in registers. A pack's 27 lanes of it spill, so there it is kept in the
     // workspace: carried, the mass-matrix pack took 40 % longer; kept, the single step took
     // 10–20 % longer (docs/performance.md, 23 Dec, evening). The same operations either way.
-    // For axis z, column 2: mv without its products by zero.
+    // F_i for axis z is column 2: mv without its products by zero.
     let keep = |i: usize, run: &Composite<T>, out: &mut (Vector3<T>, Vector3<T>)| {
         *out = if model.z_axes[i] {
             (column(&run.b, 2), column(&run.c, 2))
