@@ -176,6 +176,35 @@ def test_batched_calls_in_turn_keep_their_results(simd):
         assert np.array_equal(mm, np.array([ARM.mass_matrix(x) for x in q]))
 
 
+def test_large_batches_are_read_in_parallel_and_checked_as_small_ones(simd):
+    # From 2^15 entries (5 462 rows of 6) a C-ordered float64 input is copied and checked in
+    # blocks over rayon's pool (docs/performance.md, 24 Dec): the same rows as the loop, and the
+    # same error as the serial check, naming the first bad row of the first bad argument.
+    rng = np.random.default_rng(11)
+    rows = 6000
+    q, v, a = rng.uniform(-1.5, 1.5, (rows, N)), rng.uniform(-1.0, 1.0, (rows, N)), rng.uniform(-2.0, 2.0, (rows, N))
+    pick = [0, 1, 4095, 4096, 5461, 5999]
+    np.testing.assert_array_equal(ARM.inverse_dynamics(q, v, a)[pick], np.array([ARM.inverse_dynamics(q[i], v[i], a[i]) for i in pick]))
+    np.testing.assert_array_equal(ARM.forward_dynamics(q, v, a)[pick], np.array([ARM.forward_dynamics(q[i], v[i], a[i]) for i in pick]))
+    np.testing.assert_array_equal(ARM.mass_matrix(q)[pick], np.array([ARM.mass_matrix(q[i]) for i in pick]))
+    bad_v, bad_q = v.copy(), q.copy()
+    bad_v[5000, 2] = np.inf
+    bad_q[5500, 4] = np.nan
+    bad_q[5800, 1] = np.nan
+    with pytest.raises(errors.NonFiniteError, match=r"qd\[5000\]\[2\] is inf"):
+        ARM.inverse_dynamics(q, bad_v, a)
+    # q is read before qd: its first bad row is the one named.
+    with pytest.raises(errors.NonFiniteError, match=r"q\[5500\]\[4\] is NaN"):
+        ARM.inverse_dynamics(bad_q, bad_v, a)
+    with pytest.raises(errors.NonFiniteError, match=r"q\[5500\]\[4\] is NaN"):
+        ARM.mass_matrix(bad_q)
+    # A result that is not finite deep in a batch names its row (the pack written in place).
+    huge = v.copy()
+    huge[4097] = 1e300
+    with pytest.raises(errors.NonFiniteError, match="row 4097"):
+        ARM.inverse_dynamics(q, huge, a)
+
+
 def test_batched_inputs_in_any_layout_or_real_dtype_equal_their_float64_copy():
     # The batched arguments are read by one copy when C-contiguous float64 and element by element
     # otherwise: Fortran order, a strided view, integers and float32 must give the same rows.

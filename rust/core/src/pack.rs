@@ -10,6 +10,7 @@ use crate::scalar::{zeros, F64x4, LANES};
 use crate::sim::{pack_mode, PackMode};
 use nalgebra::{SMatrix, SVector};
 use simba::simd::AutoSimd;
+use std::mem::MaybeUninit;
 
 /// What to compute for a pack of rows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,6 +45,16 @@ pub type RowIn<'a> = (&'a [f64], &'a [f64], &'a [f64]);
 /// row, whether its mass matrix was not positive definite (forward dynamics only; that row's
 /// output is then not meaningful). `ws` is the caller's pack workspace for `model`.
 pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
+    // SAFETY: MaybeUninit<f64> has f64's layout, and `eval_uninit` only writes finished f64s.
+    let out = unsafe { &mut *(out as *mut [f64] as *mut [MaybeUninit<f64>]) };
+    eval_uninit(model, ws, query, rows, temperature, out)
+}
+
+/// [`eval`] into uninitialised memory: the first `rows.len() × query.width(dof)` entries of
+/// `out` are written (and only those), so that a batch's output needs no zeroing pass and no
+/// copy from a buffer of its own (docs/performance.md, 24 Dec).
+pub fn eval_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+    assert!(out.len() >= rows.len() * query.width(model.dof()), "pack::eval: output too short");
     assert!(!rows.is_empty() && rows.len() <= LANES, "pack::eval: 1 to {LANES} rows");
     crate::with_dof!(model.dof(), N => {
         #[cfg(target_arch = "x86_64")]
@@ -60,12 +71,12 @@ pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowI
 /// as many instructions per row as a fifth of the mass matrix (docs/performance.md, 23 Dec).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
+unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
     eval_n::<N>(model, ws, query, rows, temperature, out)
 }
 
 #[inline(always)]
-fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
+fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
     // Missing lanes copy row 0 (computed, never written).
     let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
     // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
@@ -97,7 +108,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 let o = &mut o[..N];
                 for i in 0..N {
-                    o[i] = tau[i].0[l];
+                    o[i].write(tau[i].0[l]);
                 }
             }
         }
@@ -112,7 +123,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
                 // as the breakdown's rigid body, rotor, friction, drag, added mass, buoyancy.
                 for (k, slot) in [0usize, 4, 5, 2, 3, 1].into_iter().enumerate() {
                     for i in 0..N {
-                        o[k * N + i] = parts[i][slot].0[l];
+                        o[k * N + i].write(parts[i][slot].0[l]);
                     }
                 }
             }
@@ -124,7 +135,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
                 let o = &mut o[..N * N];
                 for i in 0..N {
                     for j in 0..N {
-                        o[i * N + j] = m[(i, j)].0[l];
+                        o[i * N + j].write(m[(i, j)].0[l]);
                     }
                 }
             }
@@ -144,7 +155,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
                 failed[l] = bad.0[l];
                 let o = &mut o[..N];
                 for i in 0..N {
-                    o[i] = rhs[i].0[l];
+                    o[i].write(rhs[i].0[l]);
                 }
             }
         }

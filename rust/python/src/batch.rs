@@ -53,10 +53,11 @@ where
     let bytes = rows as f64 * width as f64 * 8.0;
     uwarm_core::error::check_allocation("number of rows", rows as f64, bytes).map_err(to_py)?;
     let len = rows * part;
-    // Written once per entry without zeroing first: each pack is computed into a buffer of the
-    // task's own and copied into its place. Zeroing the output first was a serial pass (with it, a
-    // 10⁴-row mass matrix took 153 ns per row, without it 126; docs/performance.md, 22 Dec,
-    // evening).
+    // Written once per entry without zeroing first: with one output each pack is computed
+    // straight into its rows ([`pack::eval_uninit`]); the breakdown's packs (and single rows) go
+    // to a buffer of the task's own and are copied into their places. Zeroing the output first was
+    // a serial pass (with it, a 10⁴-row mass matrix took 153 ns per row, without it 126;
+    // docs/performance.md, 22 Dec, evening); the copy was 3 % of a batched inverse dynamics (24 Dec).
     let mut outs: Vec<Vec<f64>> = (0..parts).map(|_| Vec::with_capacity(len)).collect();
     if len == 0 {
         return Ok(outs);
@@ -79,6 +80,19 @@ where
                     let r_end = ((c + 1) * CHUNK).min(rows);
                     for r0 in (c * CHUNK..r_end).step_by(LANES) {
                         let k = (r_end - r0).min(LANES);
+                        let at = (r0 - c * CHUNK) * part;
+                        if packs && k > 1 && parts == 1 {
+                            // One output: the pack is written straight into its rows.
+                            let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
+                            let to = &mut dest[0][at..at + k * width];
+                            let failed = pack::eval_uninit(model, ws, query, &ins[..k], temperature, to);
+                            // SAFETY: eval_uninit wrote all k × width entries of `to`.
+                            let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
+                            if failed.iter().any(|&f| f) || !crate::convert::all_finite(written) {
+                                check_pack(failed, written, width, r0, what)?;
+                            }
+                            continue;
+                        }
                         let tmp = &mut buf[..k * width];
                         if packs && k > 1 {
                             let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
@@ -86,21 +100,12 @@ where
                             // The pack's values checked at once (vector instructions); row by
                             // row only to name the first bad one.
                             if failed.iter().any(|&f| f) || !crate::convert::all_finite(tmp) {
-                                for (l, o) in tmp.chunks(width).enumerate() {
-                                    let r = r0 + l;
-                                    if failed[l] {
-                                        return Err(at_row(Error::NotPositiveDefinite { what: "mass matrix".into() }, what, r));
-                                    }
-                                    if o.iter().any(|v| !v.is_finite()) {
-                                        uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
-                                    }
-                                }
+                                check_pack(failed, tmp, width, r0, what)?;
                             }
                         } else {
                             rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
                         }
                         // Row l's part p goes to output p's row r0 + l: in one piece if one part.
-                        let at = (r0 - c * CHUNK) * part;
                         if let [d] = &mut dest[..] {
                             d[at..at + tmp.len()].write_copy_of_slice(tmp);
                         } else {
@@ -121,11 +126,27 @@ where
     }
     for o in outs.iter_mut() {
         // SAFETY: every task returned Ok, and each wrote every entry of its rows in every output
-        // (`write_copy_of_slice` of the pack's `part` values per row and output), so the first
+        // (by `pack::eval_uninit`, k × width entries a pack, or by `write_copy_of_slice` of the
+        // pack's `part` values per row and output), so the first
         // `len` entries of each output are initialised.
         unsafe { o.set_len(len) };
     }
     Ok(outs)
+}
+
+/// The first failing row of a pack whose rows start at `r0` (`width` values each in `out`): its
+/// mass matrix not positive definite, or a value not finite.
+fn check_pack(failed: [bool; LANES], out: &[f64], width: usize, r0: usize, what: &str) -> uwarm_core::Result<()> {
+    for (l, o) in out.chunks(width).enumerate() {
+        let r = r0 + l;
+        if failed[l] {
+            return Err(at_row(Error::NotPositiveDefinite { what: "mass matrix".into() }, what, r));
+        }
+        if o.iter().any(|v| !v.is_finite()) {
+            uwarm_core::error::check_result(&format!("{what}, row {r}"), o)?;
+        }
+    }
+    Ok(())
 }
 
 /// The one output of [`run_packed`] with `parts` = 1.
@@ -159,4 +180,12 @@ fn at_row(e: Error, what: &str, r: usize) -> Error {
 /// The number of rows of a batch (`None` if no argument is batched).
 pub fn batch_rows(args: &[(&str, &Rows)]) -> PyResult<Option<usize>> {
     crate::convert::common_rows(args)
+}
+
+/// `input` itself: a closure's always-inline attribute is only accepted in an argument. Left as
+/// calls, the row closures of the batched functions were 4 % of a batched `inverse_dynamics`
+/// (docs/performance.md, 24 Dec).
+#[inline(always)]
+pub fn inlined<'a, I: Fn(usize) -> RowIn<'a>>(input: I) -> I {
+    input
 }

@@ -422,7 +422,7 @@ impl Drop for Spare {
 
 impl Rows {
     /// Row `r` (the single vector for every r if not batched).
-    #[inline]
+    #[inline(always)]
     pub fn row(&self, r: usize, n: usize) -> &[f64] {
         match self.rows {
             None => &self.data[..n],
@@ -480,17 +480,48 @@ pub fn all_finite(s: &[f64]) -> bool {
     s.iter().fold(0u64, |bad, v| bad | (!(v.abs() <= f64::MAX) as u64)) == 0
 }
 
+/// Entries from which [`copy_if_finite`] splits the copy over rayon's pool (2¹⁵: 256 kB, a
+/// 5 461-row input of a 6-DOF arm).
+const PARALLEL_COPY: usize = 1 << 15;
+
+/// Entries per task of a parallel [`copy_if_finite`] (32 kB, within the L1 cache).
+const COPY_BLOCK: usize = 4096;
+
 /// Append `s` to `dst` if every entry is finite (true), else false with `dst` in any state: one
-/// pass in blocks that stay in the L1 cache, each checked by [`all_finite`], then copied.
+/// pass in blocks that stay in the L1 cache, each checked by [`all_finite`], then copied. From
+/// [`PARALLEL_COPY`] entries the blocks are split over rayon's pool: the caller holds the GIL
+/// throughout, so no Python code runs during the copy, as in the serial one (the pool's threads
+/// never touch Python). Serial, the copy and check of a 10⁴-row batch's inputs were 10 ns a
+/// row of the 155 of a batched `inverse_dynamics` on two threads (docs/performance.md, 24 Dec).
 fn copy_if_finite(s: &[f64], dst: &mut Vec<f64>) -> bool {
+    use rayon::prelude::*;
     dst.reserve(s.len());
-    for block in s.chunks(512) {
-        if !all_finite(block) {
-            return false;
+    if s.len() < PARALLEL_COPY {
+        for block in s.chunks(512) {
+            if !all_finite(block) {
+                return false;
+            }
+            dst.extend_from_slice(block);
         }
-        dst.extend_from_slice(block);
+        return true;
     }
-    true
+    let start = dst.len();
+    let spare = &mut dst.spare_capacity_mut()[..s.len()];
+    let ok = spare.par_chunks_mut(COPY_BLOCK).zip(s.par_chunks(COPY_BLOCK)).all(|(to, from)| {
+        from.chunks(512).zip(to.chunks_mut(512)).all(|(f, t)| {
+            let ok = all_finite(f);
+            if ok {
+                t.write_copy_of_slice(f);
+            }
+            ok
+        })
+    });
+    if ok {
+        // SAFETY: every block returned true, and each wrote its entries (`write_copy_of_slice`),
+        // so the s.len() entries after `start` are initialised.
+        unsafe { dst.set_len(start + s.len()) };
+    }
+    ok
 }
 
 /// Every entry finite; the error names the row of a batch (`q[3]`) and the index in it.
