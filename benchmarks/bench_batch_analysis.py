@@ -4,8 +4,9 @@ For N rows of random (q, q̇, q̈ or τ) on the paper arm, each of ``inverse_dyn
 ``mass_matrix``, ``forward_dynamics`` and ``torque_breakdown`` is timed
 - as one batched call on (N, dof) arrays (Rust, GIL released, rayon over the rows), and
 - as the loop ``[arm.f(q[i], ...) for i in range(N)]`` over the same rows,
-and the results are checked equal bit for bit. Best of ``--repeat`` runs of the loop and of
-five times as many of each (millisecond-long) batched call.
+and the results are checked equal bit for bit. ``--repeat`` rounds, each timing the batched
+call five times (it lasts milliseconds), the same without lanes five times and the loop once,
+in alternation so that all three see the host's same phases; the best of each over the rounds.
 
 Usage: python benchmarks/bench_batch_analysis.py [--rows 10000] [--repeat 5] [--json out.json]
 Target: the batch ≥ 20× the loop at N = 10⁴ (a benchmark, never a timed test). Record the
@@ -68,13 +69,17 @@ def main() -> None:
         else:
             same = np.array_equal(batch_out, np.array(loop_out))
         assert same, f"{name}: batch differs from the loop"
-        # A batched call takes milliseconds, so a pause of the second vCPU can spoil a few
-        # repeats: take the best of five times as many as the loop's.
-        t_batch = best(lambda: f(*xs), 5 * args.repeat)
-        ua.simd_mode("off")
-        t_off = best(lambda: f(*xs), 5 * args.repeat)
-        ua.simd_mode(mode)
-        t_loop = best(lambda: [f(*(x[i] for x in xs)) for i in range(rows)], max(1, args.repeat // 2))
+        # The host's speed can change within seconds (up to 2× on the 23–24 Dec host), so the
+        # loop and the batch are timed in alternation, round by round, each the best of its
+        # rounds: both see the same phases. A batched call takes milliseconds, so a pause of the
+        # second vCPU can spoil a few: five of them a round against one loop.
+        t_batch = t_off = t_loop = float("inf")
+        for _ in range(max(1, args.repeat)):
+            t_batch = min(t_batch, best(lambda: f(*xs), 5))
+            ua.simd_mode("off")
+            t_off = min(t_off, best(lambda: f(*xs), 5))
+            ua.simd_mode(mode)
+            t_loop = min(t_loop, best(lambda: [f(*(x[i] for x in xs)) for i in range(rows)], 1))
         results[name] = {"loop_s": t_loop, "batch_s": t_batch, "batch_no_lanes_s": t_off, "speedup": t_loop / t_batch}
         print(f"{name:<18} {t_loop / rows * 1e6:>14.3f} {t_batch / rows * 1e6:>15.3f} {t_off / rows * 1e6:>9.3f} {t_loop / t_batch:>8.1f}×")
     meta = {"rows": rows, "load_average_before": load, "load_average_after": os.getloadavg()[0], "cpus": os.cpu_count(),
