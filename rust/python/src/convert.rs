@@ -480,8 +480,8 @@ pub fn all_finite(s: &[f64]) -> bool {
     s.iter().fold(0u64, |bad, v| bad | (!(v.abs() <= f64::MAX) as u64)) == 0
 }
 
-/// Entries from which [`copy_if_finite`] splits the copy over rayon's pool (2¹⁵: 256 kB, a
-/// 5 461-row input of a 6-DOF arm).
+/// Entries from which [`copy_if_finite`] splits the copy over rayon's pool (2¹⁵: 256 kB, from a
+/// 5 462-row input of a 6-DOF arm).
 const PARALLEL_COPY: usize = 1 << 15;
 
 /// Entries per task of a parallel [`copy_if_finite`] (32 kB, within the L1 cache).
