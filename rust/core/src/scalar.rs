@@ -151,10 +151,10 @@ pub fn tanh<T: Lane>(x: T) -> T {
     }
 }
 
+/// Whether `T` is f64 or a pack of lanes ([`is_f64`], [`is_pack`]).
 #[inline(always)]
 pub(crate) fn is_f64_or_pack<T: 'static>() -> bool {
-    use std::any::TypeId;
-    TypeId::of::<T>() == TypeId::of::<f64>() || TypeId::of::<T>() == TypeId::of::<F64x4>()
+    is_f64::<T>() || is_pack::<T>()
 }
 
 /// Whether `T` is f64: a constant once monomorphised.

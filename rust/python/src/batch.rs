@@ -81,27 +81,20 @@ where
                     for r0 in (c * CHUNK..r_end).step_by(LANES) {
                         let k = (r_end - r0).min(LANES);
                         let at = (r0 - c * CHUNK) * part;
-                        if packs && k > 1 && parts == 1 {
-                            // One output: the pack is written straight into its rows.
-                            let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
-                            let to = &mut dest[0][at..at + k * width];
-                            let failed = pack::eval_uninit(model, ws, query, &ins[..k], temperature, to);
-                            // SAFETY: eval_uninit wrote all k × width entries of `to`.
-                            let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
-                            if failed.iter().any(|&f| f) || !crate::convert::all_finite(written) {
-                                check_pack(failed, written, width, r0, what)?;
-                            }
-                            continue;
-                        }
                         let tmp = &mut buf[..k * width];
                         if packs && k > 1 {
                             let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
-                            let failed = pack::eval(model, ws, query, &ins[..k], temperature, tmp);
-                            // The pack's values checked at once (vector instructions); row by
-                            // row only to name the first bad one.
-                            if failed.iter().any(|&f| f) || !crate::convert::all_finite(tmp) {
-                                check_pack(failed, tmp, width, r0, what)?;
+                            if parts == 1 {
+                                // One output: the pack is written straight into its rows.
+                                let to = &mut dest[0][at..at + k * width];
+                                let failed = pack::eval_uninit(model, ws, query, &ins[..k], temperature, to);
+                                // SAFETY: eval_uninit wrote all k × width entries of `to`.
+                                let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
+                                check_pack(failed, written, width, r0, what)?;
+                                continue;
                             }
+                            let failed = pack::eval(model, ws, query, &ins[..k], temperature, tmp);
+                            check_pack(failed, tmp, width, r0, what)?;
                         } else {
                             rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
                         }
@@ -135,8 +128,12 @@ where
 }
 
 /// The first failing row of a pack whose rows start at `r0` (`width` values each in `out`): its
-/// mass matrix not positive definite, or a value not finite.
+/// mass matrix not positive definite, or a value not finite. The pack's values are checked at
+/// once (vector instructions); row by row only to name the first bad one.
 fn check_pack(failed: [bool; LANES], out: &[f64], width: usize, r0: usize, what: &str) -> uwarm_core::Result<()> {
+    if !failed.iter().any(|&f| f) && crate::convert::all_finite(out) {
+        return Ok(());
+    }
     for (l, o) in out.chunks(width).enumerate() {
         let r = r0 + l;
         if failed[l] {

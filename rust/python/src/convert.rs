@@ -495,19 +495,8 @@ const COPY_BLOCK: usize = 4096;
 /// row of the 155 of a batched `inverse_dynamics` on two threads (docs/performance.md, 24 Dec).
 fn copy_if_finite(s: &[f64], dst: &mut Vec<f64>) -> bool {
     use rayon::prelude::*;
-    dst.reserve(s.len());
-    if s.len() < PARALLEL_COPY {
-        for block in s.chunks(512) {
-            if !all_finite(block) {
-                return false;
-            }
-            dst.extend_from_slice(block);
-        }
-        return true;
-    }
-    let start = dst.len();
-    let spare = &mut dst.spare_capacity_mut()[..s.len()];
-    let ok = spare.par_chunks_mut(COPY_BLOCK).zip(s.par_chunks(COPY_BLOCK)).all(|(to, from)| {
+    // Blocks of 512 checked, then copied; false at the first that is not finite.
+    let copy = |from: &[f64], to: &mut [std::mem::MaybeUninit<f64>]| {
         from.chunks(512).zip(to.chunks_mut(512)).all(|(f, t)| {
             let ok = all_finite(f);
             if ok {
@@ -515,7 +504,15 @@ fn copy_if_finite(s: &[f64], dst: &mut Vec<f64>) -> bool {
             }
             ok
         })
-    });
+    };
+    dst.reserve(s.len());
+    let start = dst.len();
+    let spare = &mut dst.spare_capacity_mut()[..s.len()];
+    let ok = if s.len() < PARALLEL_COPY {
+        copy(s, spare)
+    } else {
+        spare.par_chunks_mut(COPY_BLOCK).zip(s.par_chunks(COPY_BLOCK)).all(|(to, from)| copy(from, to))
+    };
     if ok {
         // SAFETY: every block returned true, and each wrote its entries (`write_copy_of_slice`),
         // so the s.len() entries after `start` are initialised.
