@@ -54,8 +54,67 @@ pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowI
 /// `out` are written (and only those), so that a batch's output needs no zeroing pass and no
 /// copy from a buffer of its own (docs/performance.md, 24 Dec).
 pub fn eval_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
-    assert!(out.len() >= rows.len() * query.width(model.dof()), "pack::eval: output too short");
     assert!(!rows.is_empty() && rows.len() <= LANES, "pack::eval: 1 to {LANES} rows");
+    eval_with(model, ws, query, Rows::Listed(rows), temperature, out)
+}
+
+/// One argument of a batch whose rows lie one after another: row r is
+/// `data[r · stride..r · stride + dof]`, and stride 0 gives every row the same vector.
+#[derive(Debug, Clone, Copy)]
+pub struct Strided<'a> {
+    /// The entries.
+    pub data: &'a [f64],
+    /// Entries from one row to the next (dof, or 0 for one vector for every row).
+    pub stride: usize,
+}
+
+/// [`eval_uninit`] for rows `r0..r0 + k` (1 ≤ k ≤ [`LANES`]) of the arguments (q, q̇, q̈ or τ):
+/// the same values, with each pack's rows read straight from the arguments. Built as a list
+/// of rows per pack ([`RowIn`]), the rows' slices were written field by field and read back
+/// whole, loads that waited on stores they could not be forwarded from: a seventh of a batch's
+/// time outside the kernel (docs/performance.md, 24 Dec, second session).
+pub fn eval_strided_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, args: [Strided<'_>; 3], r0: usize, k: usize, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+    assert!((1..=LANES).contains(&k), "pack::eval: 1 to {LANES} rows");
+    let n = model.dof();
+    for a in &args {
+        assert!((r0 + k - 1) * a.stride + n <= a.data.len(), "pack::eval: rows {r0}..{} out of the arguments", r0 + k);
+    }
+    eval_with(model, ws, query, Rows::Strided(args, r0, k), temperature, out)
+}
+
+/// A pack's rows: listed, or `k` consecutive rows from `r0` of strided arguments.
+#[derive(Clone, Copy)]
+enum Rows<'a, 'b> {
+    Listed(&'b [RowIn<'a>]),
+    Strided([Strided<'a>; 3], usize, usize),
+}
+
+impl<'a> Rows<'a, '_> {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        match *self {
+            Rows::Listed(rows) => rows.len(),
+            Rows::Strided(_, _, k) => k,
+        }
+    }
+
+    /// Lane l's row; missing lanes copy row 0 (computed, never written).
+    #[inline(always)]
+    fn row<const N: usize>(&self, l: usize) -> (&'a [f64], &'a [f64], &'a [f64]) {
+        match *self {
+            Rows::Listed(rows) => rows[if l < rows.len() { l } else { 0 }],
+            Rows::Strided([q, v, a], r0, k) => {
+                let r = r0 + if l < k { l } else { 0 };
+                let at = |x: Strided<'a>| &x.data[r * x.stride..][..N];
+                (at(q), at(v), at(a))
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn eval_with(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+    assert!(out.len() >= rows.len() * query.width(model.dof()), "pack::eval: output too short");
     crate::with_dof!(model.dof(), N => {
         #[cfg(target_arch = "x86_64")]
         if pack_mode() == PackMode::Avx2 {
@@ -71,30 +130,31 @@ pub fn eval_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows:
 /// as many instructions per row as a fifth of the mass matrix (docs/performance.md, 23 Dec).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
     eval_n::<N>(model, ws, query, rows, temperature, out)
 }
 
 #[inline(always)]
-fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
-    // Missing lanes copy row 0 (computed, never written).
-    let row = |l: usize| rows[if l < rows.len() { l } else { 0 }];
+fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
     // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
-    // an inverse-dynamics pack). Each row is sliced to N once, so the loads need no bounds checks.
+    // an inverse-dynamics pack), and so were the row closure and an array `map` unless always
+    // inlined. Each row is sliced to N once, so the loads need no bounds checks. Each joint's
+    // pack is built whole from its four rows' entries and stored at once: stored lane by lane,
+    // the kernel's first loads of it waited on narrower stores they could not be forwarded from
+    // (docs/performance.md, 24 Dec, second session).
     let (mut q, mut v, mut a) = ([AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N], [AutoSimd([0.0; LANES]); N]);
-    for l in 0..LANES {
-        let (rq, rv, ra) = row(l);
-        let rq = &rq[..N];
+    let (r0, r1, r2, r3) = (rows.row::<N>(0), rows.row::<N>(1), rows.row::<N>(2), rows.row::<N>(3));
+    #[inline(always)]
+    fn gather<const N: usize>(x: [&[f64]; LANES], to: &mut [F64x4; N]) {
+        let (x0, x1, x2, x3) = (&x[0][..N], &x[1][..N], &x[2][..N], &x[3][..N]);
         for i in 0..N {
-            q[i].0[l] = rq[i];
+            to[i] = AutoSimd([x0[i], x1[i], x2[i], x3[i]]);
         }
-        if query != Query::MassMatrix {
-            let (rv, ra) = (&rv[..N], &ra[..N]);
-            for i in 0..N {
-                v[i].0[l] = rv[i];
-                a[i].0[l] = ra[i];
-            }
-        }
+    }
+    gather([r0.0, r1.0, r2.0, r3.0], &mut q);
+    if query != Query::MassMatrix {
+        gather([r0.1, r1.1, r2.1, r3.1], &mut v);
+        gather([r0.2, r1.2, r2.2, r3.2], &mut a);
     }
     let t = AutoSimd([temperature; LANES]);
     let width = query.width(N);

@@ -11,7 +11,7 @@ use crate::errors::to_py;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 use uwarm_core::kernel::Workspace;
-use uwarm_core::pack::{self, Query, RowIn};
+use uwarm_core::pack::{self, Query, Strided};
 use uwarm_core::scalar::{F64x4, LANES};
 use uwarm_core::sim::{pack_mode, PackMode};
 use uwarm_core::{Data, Error, Model};
@@ -23,16 +23,16 @@ const CHUNK: usize = 64;
 /// SIMD lanes ([`uwarm_core::pack::eval`], docs/model.md §7), or row by row by
 /// `f(model, data, row, out_row)` in SIMD mode "off" and for a last row alone: the same results
 /// bit for bit, and the same errors. `what` names the computation in errors (a non-finite result
-/// included). `input(r)` gives row r's (q, q̇, q̈ or τ), read from [`crate::convert::Rows`], which
-/// has checked every entry (finite, dof per row, the row named in its error) before any row is
-/// computed, so no row of a pack is refused here.
+/// included). `args` are the (q, q̇, q̈ or τ) of every row ([`crate::convert::Rows::strided`]),
+/// whose entries [`crate::convert::Rows`] has checked (finite, dof per row, the row named in its
+/// error) before any row is computed, so no row of a pack is refused here.
 ///
 /// A row's `query.width(dof)` values are `parts` equal parts, and each part goes to an array of
 /// its own (rows × width / parts): one for every query but the breakdown, whose six effects are
 /// six arrays. Gathering them from one (rows × width) array afterwards was a second pass over
 /// all of the output (docs/performance.md, 23 Dec).
 #[allow(clippy::too_many_arguments)]
-pub fn run_packed<'a, F, I>(
+pub fn run_packed<F>(
     py: Python<'_>,
     model: &Model,
     what: &str,
@@ -40,12 +40,11 @@ pub fn run_packed<'a, F, I>(
     query: Query,
     parts: usize,
     temperature: f64,
-    input: I,
+    args: [Strided<'_>; 3],
     f: F,
 ) -> PyResult<Vec<Vec<f64>>>
 where
     F: Fn(&Model, &mut Data, usize, &mut [f64]) -> uwarm_core::Result<()> + Sync,
-    I: Fn(usize) -> RowIn<'a> + Sync,
 {
     let n = model.dof();
     let width = query.width(n);
@@ -83,17 +82,19 @@ where
                         let at = (r0 - c * CHUNK) * part;
                         let tmp = &mut buf[..k * width];
                         if packs && k > 1 {
-                            let ins: [RowIn<'a>; LANES] = std::array::from_fn(|l| input(r0 + l.min(k - 1)));
                             if parts == 1 {
                                 // One output: the pack is written straight into its rows.
                                 let to = &mut dest[0][at..at + k * width];
-                                let failed = pack::eval_uninit(model, ws, query, &ins[..k], temperature, to);
+                                let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
                                 // SAFETY: eval_uninit wrote all k × width entries of `to`.
                                 let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
                                 check_pack(failed, written, width, r0, what)?;
                                 continue;
                             }
-                            let failed = pack::eval(model, ws, query, &ins[..k], temperature, tmp);
+                            // SAFETY: MaybeUninit<f64> has f64's layout, and eval_strided_uninit
+                            // only writes finished f64s.
+                            let to = unsafe { &mut *(&mut tmp[..] as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
+                            let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
                             check_pack(failed, tmp, width, r0, what)?;
                         } else {
                             rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
@@ -177,12 +178,4 @@ fn at_row(e: Error, what: &str, r: usize) -> Error {
 /// The number of rows of a batch (`None` if no argument is batched).
 pub fn batch_rows(args: &[(&str, &Rows)]) -> PyResult<Option<usize>> {
     crate::convert::common_rows(args)
-}
-
-/// `input` itself: a closure's always-inline attribute is only accepted in an argument. Left as
-/// calls, the row closures of the batched functions were 4 % of a batched `inverse_dynamics`
-/// (docs/performance.md, 24 Dec).
-#[inline(always)]
-pub fn inlined<'a, I: Fn(usize) -> RowIn<'a>>(input: I) -> I {
-    input
 }

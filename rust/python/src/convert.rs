@@ -429,6 +429,11 @@ impl Rows {
             Some(_) => &self.data[r * n..(r + 1) * n],
         }
     }
+
+    /// The rows as a [`uwarm_core::pack::Strided`] argument (stride 0 if not batched).
+    pub fn strided(&self, n: usize) -> uwarm_core::pack::Strided<'_> {
+        uwarm_core::pack::Strided { data: &self.data, stride: if self.rows.is_some() { n } else { 0 } }
+    }
 }
 
 /// Read `(n,)` or `(rows, n)` finite real numbers.
