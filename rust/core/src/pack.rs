@@ -45,16 +45,9 @@ pub type RowIn<'a> = (&'a [f64], &'a [f64], &'a [f64]);
 /// row, whether its mass matrix was not positive definite (forward dynamics only; that row's
 /// output is then not meaningful). `ws` is the caller's pack workspace for `model`.
 pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [f64]) -> [bool; LANES] {
-    // SAFETY: MaybeUninit<f64> has f64's layout, and `eval_uninit` only writes finished f64s.
-    let out = unsafe { &mut *(out as *mut [f64] as *mut [MaybeUninit<f64>]) };
-    eval_uninit(model, ws, query, rows, temperature, out)
-}
-
-/// [`eval`] into uninitialised memory: the first `rows.len() × query.width(dof)` entries of
-/// `out` are written (and only those), so that a batch's output needs no zeroing pass and no
-/// copy from a buffer of its own (docs/performance.md, 24 Dec).
-pub fn eval_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowIn<'_>], temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
     assert!(!rows.is_empty() && rows.len() <= LANES, "pack::eval: 1 to {LANES} rows");
+    // SAFETY: MaybeUninit<f64> has f64's layout, and `eval_with` only writes finished f64s.
+    let out = unsafe { &mut *(out as *mut [f64] as *mut [MaybeUninit<f64>]) };
     eval_with(model, ws, query, Rows::Listed(rows), temperature, out)
 }
 
@@ -68,8 +61,11 @@ pub struct Strided<'a> {
     pub stride: usize,
 }
 
-/// [`eval_uninit`] for rows `r0..r0 + k` (1 ≤ k ≤ [`LANES`]) of the arguments (q, q̇, q̈ or τ):
-/// the same values, with each pack's rows read straight from the arguments. Built as a list
+/// [`eval`] for rows `r0..r0 + k` (1 ≤ k ≤ [`LANES`]) of the arguments (q, q̇, q̈ or τ), into
+/// uninitialised memory: the first `k × query.width(dof)` entries of `out` are written (and only
+/// those), so that a batch's output needs no zeroing pass and no copy from a buffer of its own
+/// (docs/performance.md, 24 Dec). The same values as [`eval`], with each pack's rows read
+/// straight from the arguments. Built as a list
 /// of rows per pack ([`RowIn`]), the rows' slices were written field by field and read back
 /// whole, loads that waited on stores they could not be forwarded from: a seventh of a batch's
 /// time outside the kernel (docs/performance.md, 24 Dec, second session).
