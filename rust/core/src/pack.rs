@@ -65,10 +65,10 @@ pub struct Strided<'a> {
 /// uninitialised memory: the first `k × query.width(dof)` entries of `out` are written (and only
 /// those), so that a batch's output needs no zeroing pass and no copy from a buffer of its own
 /// (docs/performance.md, 24 Dec). The same values as [`eval`], with each pack's rows read
-/// straight from the arguments. Built as a list
-/// of rows per pack ([`RowIn`]), the rows' slices were written field by field and read back
-/// whole, loads that waited on stores they could not be forwarded from: a seventh of a batch's
-/// time outside the kernel (docs/performance.md, 24 Dec, second session).
+/// straight from the arguments. Built as a list of rows per pack ([`RowIn`]), the rows' slices
+/// were written field by field and read back whole, loads that waited on stores they could not
+/// be forwarded from: a seventh of a batch's time outside the kernel (docs/performance.md,
+/// 24 Dec, second session).
 pub fn eval_strided_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, args: [Strided<'_>; 3], r0: usize, k: usize, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
     assert!((1..=LANES).contains(&k), "pack::eval: 1 to {LANES} rows");
     let n = model.dof();

@@ -53,8 +53,8 @@ where
     uwarm_core::error::check_allocation("number of rows", rows as f64, bytes).map_err(to_py)?;
     let len = rows * part;
     // Written once per entry without zeroing first: with one output each pack is computed
-    // straight into its rows ([`pack::eval_strided_uninit`]); the breakdown's packs (and single rows) go
-    // to a buffer of the task's own and are copied into their places. Zeroing the output first was
+    // straight into its rows ([`pack::eval_strided_uninit`]); the breakdown's packs (and single
+    // rows) go to a buffer of the task's own and are copied into their places. Zeroing the output first was
     // a serial pass (with it, a 10⁴-row mass matrix took 153 ns per row, without it 126;
     // docs/performance.md, 22 Dec, evening); the copy was 3 % of a batched inverse dynamics (24 Dec).
     let mut outs: Vec<Vec<f64>> = (0..parts).map(|_| Vec::with_capacity(len)).collect();
@@ -120,9 +120,9 @@ where
     }
     for o in outs.iter_mut() {
         // SAFETY: every task returned Ok, and each wrote every entry of its rows in every output
-        // (by `pack::eval_strided_uninit`, k × width entries a pack, or by `write_copy_of_slice` of the
-        // pack's `part` values per row and output), so the first
-        // `len` entries of each output are initialised.
+        // (by `pack::eval_strided_uninit`, k × width entries a pack, or by `write_copy_of_slice`
+        // of the pack's `part` values per row and output), so the first `len` entries of each
+        // output are initialised.
         unsafe { o.set_len(len) };
     }
     Ok(outs)
