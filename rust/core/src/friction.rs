@@ -6,6 +6,7 @@
 //! exploring agent cannot reach absurd torques.
 
 use crate::scalar::{c, pick, Lane};
+use nalgebra::SimdBool;
 
 /// How the viscous power is taken.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -117,6 +118,16 @@ impl Friction {
         let lin: T = c(self.linear_above);
         // Eq. (17) below the continuation point, at it above.
         let below = speed.simd_le(lin);
+        if below.all() {
+            let xs = speed * scale;
+            if xs.simd_gt(zero).all() {
+                // Every lane moving and below the continuation point (the common case): the
+                // values below without their blends and the masks they wait on
+                // (docs/performance.md, 24 Dec, third session). The same bits.
+                let p = crate::scalar::powf(xs, delta);
+                return (p, delta * p / xs * scale);
+            }
+        }
         let x = pick(below, || speed, || lin);
         let xs = x * scale;
         let at_zero = xs.simd_le(zero);
@@ -133,6 +144,30 @@ impl Friction {
         );
         // C¹ linear continuation above `linear_above`.
         (pick(below, || p, || p + d * (speed - lin)), d)
+    }
+
+    /// [`Friction::shape`]'s value alone, for the torque without its slope: where every lane is
+    /// below the continuation point the slope is not needed and not computed. The same values:
+    /// x is the speed itself there, and g = x^δ (0 at rest) by the same operations. For a pack
+    /// this takes the division, and the blend that waited on it, off each joint's chain
+    /// (docs/performance.md, 24 Dec, third session).
+    #[inline(always)]
+    fn shape_value<T: Lane>(&self, speed: T, delta: T) -> T {
+        let lin: T = c(self.linear_above);
+        if speed.simd_le(lin).all() {
+            let scale: T = c(match self.law {
+                FrictionLaw::Literal => 1.0,
+                FrictionLaw::Normalized { omega_ref } => 1.0 / omega_ref,
+            });
+            let xs = speed * scale;
+            let zero = T::zero();
+            if xs.simd_gt(zero).all() {
+                // No lane at rest: x^δ itself, without the blend.
+                return crate::scalar::powf(xs, delta);
+            }
+            return pick(xs.simd_le(zero), || zero, #[inline(always)] || crate::scalar::powf(xs, delta));
+        }
+        self.shape(speed, delta).0
     }
 
     /// Friction torque τ_f(q̇, K) (N·m), eq. (14), and its slope ∂τ_f/∂q̇ ≥ 0 (N·m·s/rad)
@@ -187,7 +222,15 @@ impl Friction {
     /// [`Friction::torque_t`] with the levels given ([`Friction::torque_and_slope_with`]).
     #[inline(always)]
     pub fn torque_with<T: Lane>(&self, levels: [T; 4], qd: T, k: T) -> T {
-        self.torque_and_slope_with(levels, qd, k).0
+        // τ of [`Friction::torque_and_slope_with`] by the same operations, its slope left out.
+        let [c0, c1, v0, v1] = levels;
+        let fc = c0 + c1 * k;
+        let fv = v0 + v1 * k;
+        let delta = c::<T>(self.exponent[0]) + c::<T>(self.exponent[1]) * k;
+        let g = self.shape_value(qd.simd_abs(), delta);
+        let level = fc + fv * g;
+        let inv_eps: T = c(1.0 / self.epsilon);
+        level * crate::scalar::tanh(qd * inv_eps)
     }
 }
 
@@ -225,6 +268,41 @@ mod tests {
             let fd = (f.torque(v + h, 25.0) - f.torque(v - h, 25.0)) / (2.0 * h);
             let (_, s) = f.torque_and_slope(v, 25.0);
             assert!((fd - s).abs() <= 1e-5 * s.abs().max(1.0), "v={v}: fd {fd} vs {s}");
+        }
+    }
+
+    #[test]
+    fn torque_alone_equals_torque_with_slope_bit_for_bit() {
+        // torque_with skips the continuation's slope where every lane is below it, and both skip
+        // their blends where every lane is moving and below it: the same bits as the general
+        // path and as one value, for packs whose lanes are all below, all above, mixed, at rest
+        // and negative, for both laws.
+        use crate::scalar::F64x4;
+        use simba::simd::AutoSimd;
+        let lit = paper_joint2();
+        let norm = Friction { law: FrictionLaw::Normalized { omega_ref: 1.7 }, linear_above: 1.2, ..paper_joint2() };
+        let speeds = [0.0, -0.0, 1e-9, -0.013, 0.4, -1.19, 1.2, 1.21, -1.99, 2.0, -2.0, 2.01, 3.5, -7.0, 0.75, -0.02];
+        for f in [lit, norm] {
+            for k in [4.0, 25.0, 31.5] {
+                let levels = f.levels();
+                for &v in &speeds {
+                    let alone = f.torque_with(levels.map(c::<f64>), v, k);
+                    assert_eq!(alone.to_bits(), f.torque_and_slope(v, k).0.to_bits(), "v={v} k={k}");
+                }
+                for w in speeds.windows(4) {
+                    let x: F64x4 = AutoSimd([w[0], w[1], w[2], w[3]]);
+                    let lv = levels.map(c::<F64x4>);
+                    let alone = f.torque_with(lv, x, c(k));
+                    let both = f.torque_and_slope_with(lv, x, c(k)).0;
+                    let slope = f.torque_and_slope_with(lv, x, c(k)).1;
+                    for l in 0..4 {
+                        let (tau, s) = f.torque_and_slope(w[l], k);
+                        assert_eq!(alone.0[l].to_bits(), both.0[l].to_bits(), "lanes {w:?} k={k}");
+                        assert_eq!(alone.0[l].to_bits(), tau.to_bits(), "lanes {w:?} k={k}");
+                        assert_eq!(slope.0[l].to_bits(), s.to_bits(), "slope, lanes {w:?} k={k}");
+                    }
+                }
+            }
         }
     }
 

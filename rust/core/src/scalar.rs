@@ -278,6 +278,15 @@ fn ln_core<T: Lane>(x: T) -> T {
 #[inline(always)]
 pub fn powf_poly<T: Lane>(x: T, y: T) -> T {
     let normal = x.simd_ge(c(f64::MIN_POSITIVE)) & x.simd_le(c(f64::MAX)) & y.simd_abs().simd_le(c(f64::MAX));
+    // Every lane normal and in range (the common case): the same operations as below without
+    // the selects, whose masks waited on the compares (on a, on the chain to the result): a
+    // pack's x^y in 26 ns against 40 (docs/performance.md, 24 Dec, third session). The same bits.
+    if normal.all() {
+        let a = y * ln_core(x);
+        if a.simd_abs().simd_le(c(708.0)).all() {
+            return exp_core(a);
+        }
+    }
     if normal.none() {
         return x.simd_powf(y);
     }
@@ -501,6 +510,10 @@ mod tests {
             if i % 1000 == 0 {
                 check_lanes([x, 0.0, t.abs(), 1.0], [y, 2.5, 15.2, y]);
                 check_lanes([t, -t, 2.0 * t, 0.5], [0.5, y, -y, 1e300]);
+                // Every lane normal and in range (powf_poly's path without selects), and every
+                // lane normal with one result out of range.
+                check_lanes([v, 1.5 * v, 0.3, 1.7], [d, d, 11.75, 0.5]);
+                check_lanes([1e-300, v, 0.5, 2.0], [3.0, d, d, d]);
             }
         }
         // The branch point of tanh (22) and the edges of the exp reduction's intervals (2|x| at
