@@ -101,7 +101,8 @@ pub fn sin_cos_poly<T: Lane>(x: T) -> (T, T) {
         return x.simd_sin_cos();
     }
     let magic: T = c(MAGIC);
-    let k = (x * c(std::f64::consts::FRAC_2_PI) + magic) - magic;
+    let kb = x * c(std::f64::consts::FRAC_2_PI) + magic;
+    let k = kb - magic;
     // Each k·part of 25 bits is exact (|k| < 2²⁸). Where r cancels to near 0 (the zeros of sin
     // and cos) each difference but the last is exact too (its operands are within a factor 2),
     // so r is within about an ulp of x − k π/2 there as well.
@@ -111,15 +112,16 @@ pub fn sin_cos_poly<T: Lane>(x: T) -> (T, T) {
     let pc = c::<T>(C[0]) + z * (c::<T>(C[1]) + z * (c::<T>(C[2]) + z * (c::<T>(C[3]) + z * (c::<T>(C[4]) + z * c::<T>(C[5])))));
     let sr = r + r * z * ps;
     let cr = (T::one() - z * c(0.5)) + z * z * pc;
-    // The quadrant q = k − 4 round(k/4) ∈ {−2, −1, 0, 1, 2}: sin x = (sin r, cos r, −sin r, −cos r)
-    // and cos x = (cos r, −sin r, −cos r, sin r) for q ≡ 0, 1, 2, 3 (mod 4).
-    let m = (k * c(0.25) + magic) - magic;
-    let q = k - m * c(4.0);
-    let odd = q.simd_abs().simd_eq(T::one());
-    let two = q.simd_abs().simd_eq(c(2.0));
-    let (a, b) = (cr.select(odd, sr), sr.select(odd, cr));
-    let mut s = (-a).select(two | q.simd_eq(-T::one()), a);
-    let mut co = (-b).select(two | q.simd_eq(T::one()), b);
+    // The quadrant n = k mod 4, the two low bits of kb (they hold k in two's complement):
+    // sin x = (sin r, cos r, −sin r, −cos r) and cos x = (cos r, −sin r, −cos r, sin r) for
+    // n = 0, 1, 2, 3. Chosen and negated on the bits (a negation is the sign bit flipped): as
+    // selects, each comparison's mask was rebuilt from one bool per lane (docs/performance.md,
+    // 24 Dec, third session).
+    let swap = |n: u64| 0u64.wrapping_sub(n & 1);
+    let a = zip_bits(kb, cr, sr, |n, c, s| (c & swap(n)) | (s & !swap(n)));
+    let b = zip_bits(kb, sr, cr, |n, s, c| (s & swap(n)) | (c & !swap(n)));
+    let mut s = zip_bits(kb, a, a, |n, a, _| a ^ ((n & 2) << 62));
+    let mut co = zip_bits(kb, b, b, |n, b, _| b ^ ((n.wrapping_add(1) & 2) << 62));
     if !small.all() {
         let (sl, cl) = x.simd_sin_cos();
         s = s.select(small, sl);
@@ -187,6 +189,27 @@ fn map_bits<T: Lane>(x: T, f: impl Fn(u64) -> u64) -> T {
         unsafe { std::mem::transmute_copy(&r) }
     } else {
         unreachable!("map_bits is only called for f64 and F64x4")
+    }
+}
+
+/// `f` on the IEEE bits of the lanes of `x`, `y` and `z` together, as [`map_bits`] (which stays
+/// apart: written over this one, the inverse-dynamics pack took 861 ns against 838).
+#[inline(always)]
+fn zip_bits<T: Lane>(x: T, y: T, z: T, f: impl Fn(u64, u64, u64) -> u64) -> T {
+    use std::any::TypeId;
+    if TypeId::of::<T>() == TypeId::of::<f64>() {
+        // SAFETY: T is f64 (checked above), so these copy f64s into f64s.
+        let (a, b, d): (f64, f64, f64) = unsafe { (std::mem::transmute_copy(&x), std::mem::transmute_copy(&y), std::mem::transmute_copy(&z)) };
+        let r = f64::from_bits(f(a.to_bits(), b.to_bits(), d.to_bits()));
+        unsafe { std::mem::transmute_copy(&r) }
+    } else if TypeId::of::<T>() == TypeId::of::<F64x4>() {
+        // SAFETY: T is F64x4 (checked above).
+        let (a, b, d): (F64x4, F64x4, F64x4) = unsafe { (std::mem::transmute_copy(&x), std::mem::transmute_copy(&y), std::mem::transmute_copy(&z)) };
+        let l = |i: usize| f64::from_bits(f(a.0[i].to_bits(), b.0[i].to_bits(), d.0[i].to_bits()));
+        let r = F64x4::from([l(0), l(1), l(2), l(3)]);
+        unsafe { std::mem::transmute_copy(&r) }
+    } else {
+        unreachable!("zip_bits is only called for f64 and F64x4")
     }
 }
 
