@@ -66,8 +66,8 @@ pub fn sin_cos<T: Lane>(x: T) -> (T, T) {
 /// sin x and cos x by Cody–Waite reduction to r = x − k π/2 (|r| ≤ π/4; π/2 in four parts,
 /// the first three of 25 significant bits, so that k·part is exact for |k| < 2²⁸) and fdlibm's
 /// minimax polynomials for sin r and cos r (`__kernel_sin`, `__kernel_cos`), the quadrant k mod 4
-/// choosing and negating them. Only +, −, × and bit operations: vectorisable, and the same bits for one
-/// value and for each lane. |x| > 64 and non-finite x go to libm (lane by lane). Within 1e-15
+/// choosing and negating them. Only +, −, × and bit operations: vectorisable, and the same bits
+/// for one value and for each lane. |x| > 64 and non-finite x go to libm (lane by lane). Within 1e-15
 /// relative of libm for |x| ≤ 64, the zeros included (tested: `sin_cos_poly_matches_libm`;
 /// docs/model.md §7).
 #[inline(always)]
