@@ -105,15 +105,21 @@ impl Friction {
         )
     }
 
+    /// The velocity scale of the law: 1 (literal), or 1/ω_ref (normalised), docs/model.md §4.
+    #[inline(always)]
+    fn velocity_scale<T: Lane>(&self) -> T {
+        c(match self.law {
+            FrictionLaw::Literal => 1.0,
+            FrictionLaw::Normalized { omega_ref } => 1.0 / omega_ref,
+        })
+    }
+
     /// The viscous shape g(|q̇|) = |q̇|^δ (or normalised), with its derivative, continued
     /// linearly (C¹) above `linear_above`. Generic over the scalar (f64, dual numbers, lanes);
     /// the branches test real values, lane by lane ([`pick`]: for one lane they stay branches).
     #[inline(always)]
     fn shape<T: Lane>(&self, speed: T, delta: T) -> (T, T) {
-        let scale: T = c(match self.law {
-            FrictionLaw::Literal => 1.0,
-            FrictionLaw::Normalized { omega_ref } => 1.0 / omega_ref,
-        });
+        let scale: T = self.velocity_scale();
         let (one, zero) = (T::one(), T::zero());
         let lin: T = c(self.linear_above);
         // Eq. (17) below the continuation point, at it above.
@@ -155,11 +161,7 @@ impl Friction {
     fn shape_value<T: Lane>(&self, speed: T, delta: T) -> T {
         let lin: T = c(self.linear_above);
         if speed.simd_le(lin).all() {
-            let scale: T = c(match self.law {
-                FrictionLaw::Literal => 1.0,
-                FrictionLaw::Normalized { omega_ref } => 1.0 / omega_ref,
-            });
-            let xs = speed * scale;
+            let xs = speed * self.velocity_scale::<T>();
             let zero = T::zero();
             if xs.simd_gt(zero).all() {
                 // No lane at rest: x^δ itself, without the blend.
@@ -293,8 +295,7 @@ mod tests {
                     let x: F64x4 = AutoSimd([w[0], w[1], w[2], w[3]]);
                     let lv = levels.map(c::<F64x4>);
                     let alone = f.torque_with(lv, x, c(k));
-                    let both = f.torque_and_slope_with(lv, x, c(k)).0;
-                    let slope = f.torque_and_slope_with(lv, x, c(k)).1;
+                    let (both, slope) = f.torque_and_slope_with(lv, x, c(k));
                     for l in 0..4 {
                         let (tau, s) = f.torque_and_slope(w[l], k);
                         assert_eq!(alone.0[l].to_bits(), both.0[l].to_bits(), "lanes {w:?} k={k}");
