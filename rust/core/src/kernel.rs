@@ -841,17 +841,24 @@ pub fn rnea_into<T: Lane, V: Varying<T> + ?Sized>(
 ) {
     // Still water, every effect summed: the rigid part of the added mass rides on the rigid body
     // ([`FoldedBody`]). The two variants are compiled apart, so neither tests the other's case.
-    if pass.effects.added_mass && !pass.separate && pv.still_water() {
-        rnea_variant::<T, V, true>(pv, ws, q, v, a, temperature, pass, tau, parts)
+    // Kept apart or not is a constant of each variant too, so that a pass's one slot of loads
+    // lives in registers: with the slot chosen at run time the four slots of force and moment
+    // were arrays on the stack, zeroed for every link (docs/performance.md, 24 Dec, fifth
+    // session).
+    if pass.separate {
+        rnea_variant::<T, V, false, true>(pv, ws, q, v, a, temperature, pass, tau, parts)
+    } else if pass.effects.added_mass && pv.still_water() {
+        rnea_variant::<T, V, true, false>(pv, ws, q, v, a, temperature, pass, tau, parts)
     } else {
-        rnea_variant::<T, V, false>(pv, ws, q, v, a, temperature, pass, tau, parts)
+        rnea_variant::<T, V, false, false>(pv, ws, q, v, a, temperature, pass, tau, parts)
     }
 }
 
-/// [`rnea_into`] with the folded added mass (`FOLD`, still water only) or without.
+/// [`rnea_into`] with the folded added mass (`FOLD`, still water only) or without, the effects
+/// kept apart (`SEP`, `pass.separate`) or summed.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
+fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool, const SEP: bool>(
     pv: &V,
     ws: &mut Workspace<T>,
     q: &[T],
@@ -865,8 +872,9 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
     let model = pv.model();
     let n = model.dof();
     let eff = pass.effects;
-    let slot = |e: usize| if pass.separate { e } else { RIGID };
-    let slots = if pass.separate { 4 } else { 1 };
+    debug_assert_eq!(SEP, pass.separate);
+    let slot = |e: usize| if SEP { e } else { RIGID };
+    let slots = if SEP { 4 } else { 1 };
     // Friction, eq. (14), first for one f64 env: its joints four to a pack (`friction_one_env`).
     let mut friction = [0.0; crate::model::MAX_DOF];
     let packed = eff.friction && friction_one_env::<T, V, false>(pv, v, temperature, &mut friction[..n], &mut []);
@@ -997,17 +1005,14 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
                 // −Σκ [(gᵀν̇) g + (gᵀν) ν ×* g], with ν ×* g = (ω × u, ω × (p₀ × u) + v × u).
                 let fb = &model.folded[i];
                 if let Some(k) = fb.unit_axis {
-                    // u = e_k, p₀ × u = 0: gᵀν = v_k, gᵀν̇ = a_k − (ω × v)_k, ν ×* g = (ω × e_k, v × e_k).
-                    let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
-                    let s_v = vel[k];
-                    let s_a = acc[k] - (w[k1] * vel[k2] - w[k2] * vel[k1]);
-                    let (ka, kv) = (-(kappa * s_a), -(kappa * s_v));
-                    // x × e_k has x_{k2} at k1 and −x_{k1} at k2.
-                    f[RIGID][k] += ka;
-                    f[RIGID][k1] += w[k2] * kv;
-                    f[RIGID][k2] += -(w[k1] * kv);
-                    m[RIGID][k1] += vel[k2] * kv;
-                    m[RIGID][k2] += -(vel[k1] * kv);
+                    // The axis as a constant of each variant: indexed at run time, the link's
+                    // force and moment could not stay in registers.
+                    let (fr, mr) = (&mut f[RIGID], &mut m[RIGID]);
+                    match k {
+                        0 => rank_one_on_axis::<T, 0>(kappa, &vel, &acc, &w, fr, mr),
+                        1 => rank_one_on_axis::<T, 1>(kappa, &vel, &acc, &w, fr, mr),
+                        _ => rank_one_on_axis::<T, 2>(kappa, &vel, &acc, &w, fr, mr),
+                    }
                 } else {
                     let (u, gm) = (c3::<T>(&fb.axis), c3::<T>(&fb.axis_moment));
                     let dv = acc - w.cross(&vel);
@@ -1036,7 +1041,7 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         // slots of a pack as `copy_from_slice` were a memcpy call each. The one slot is stored
         // apart on purpose: the same loop for both passes (slots = 1) compiled the breakdown's
         // pack to 5 124 instructions per row against 3 846 (docs/performance.md, 23 Dec).
-        if pass.separate {
+        if SEP {
             for e in 0..slots {
                 ws.force[i][e] = f[e];
                 ws.moment[i][e] = m[e];
@@ -1076,7 +1081,7 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
         // The closure stays for the other scalars: for one f64 it compiled to about 100
         // instructions fewer per step than `along` (docs/performance.md, 23 Dec).
         let tq = |e: usize| if crate::scalar::is_pack::<T>() { along(z, &axis, &ws.moment[i][e]) } else if z { ws.moment[i][e].z } else { axis.dot(&ws.moment[i][e]) };
-        if pass.separate {
+        if SEP {
             let (rb, bu, dr, ad) = (tq(RIGID), tq(BUOY), tq(DRAG), tq(ADDED));
             if let Some(p) = parts.as_deref_mut() {
                 p[i] = [rb, bu, dr, ad, rotor, fric];
@@ -1086,6 +1091,24 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool>(
             tau[i] = tq(RIGID) + rotor + fric;
         }
     }
+}
+
+/// The rank-one rest of the folded added mass ([`FoldedBody`]) for a cylinder along e_K through
+/// the origin (u = e_K, p₀ × u = 0): gᵀν = v_K, gᵀν̇ = a_K − (ω × v)_K and ν ×* g =
+/// (ω × e_K, v × e_K), so −Σκ [(gᵀν̇) g + (gᵀν) ν ×* g] adds to the link's force `f` and
+/// moment `m` (docs/model.md §6).
+#[inline(always)]
+fn rank_one_on_axis<T: Lane, const K: usize>(kappa: T, vel: &Vector3<T>, acc: &Vector3<T>, w: &Vector3<T>, f: &mut Vector3<T>, m: &mut Vector3<T>) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let s_v = vel[K];
+    let s_a = acc[K] - (w[k1] * vel[k2] - w[k2] * vel[k1]);
+    let (ka, kv) = (-(kappa * s_a), -(kappa * s_v));
+    // x × e_K has x_{k2} at k1 and −x_{k1} at k2.
+    f[K] += ka;
+    f[k1] += w[k2] * kv;
+    f[k2] += -(w[k1] * kv);
+    m[k1] += vel[k2] * kv;
+    m[k2] += -(vel[k1] * kv);
 }
 
 /// The component of a moment along a joint's axis: its z entry for the z axis, axis · m otherwise.
@@ -1196,18 +1219,20 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
     // workspace: carried, the mass-matrix pack took 40 % longer; kept, the single step took
     // 10–20 % longer (docs/performance.md, 23 Dec, evening). The same operations either way.
     // F_i for axis z is column 2: mv without its products by zero.
-    let keep = |i: usize, run: &Composite<T>, out: &mut (Vector3<T>, Vector3<T>)| {
+    // A function, always inlined: as a closure it was left as a call in the packs' AVX2 build.
+    #[inline(always)]
+    fn keep<T: Lane>(model: &Model, i: usize, run: &Composite<T>, out: &mut (Vector3<T>, Vector3<T>)) {
         *out = if model.z_axes[i] {
             (column(&run.b, 2), column(&run.c, 2))
         } else {
             let axis = c3::<T>(&model.joints[i].axis);
             (mv(&run.b, &axis), mv(&run.c, &axis))
         };
-    };
+    }
     if crate::scalar::is_f64::<T>() {
         let mut run = Composite::of(&pv.crba_inertia(n - 1));
         for i in (0..n).rev() {
-            keep(i, &run, &mut ws.column[i]);
+            keep(model, i, &run, &mut ws.column[i]);
             if i > 0 {
                 let mut parent = Composite::of(&pv.crba_inertia(i - 1));
                 add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut parent);
@@ -1219,10 +1244,13 @@ pub(crate) fn crba_body<T: Lane, V: Varying<T> + ?Sized>(pv: &V, ws: &mut Worksp
             ws.composite[i] = Composite::of(&pv.crba_inertia(i));
         }
         for i in (0..n).rev() {
-            let run = ws.composite[i];
-            keep(i, &run, &mut ws.column[i]);
-            if i > 0 {
-                add_inertia_to_parent(&run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, &mut ws.composite[i - 1]);
+            // Link i's composite borrowed beside its parent's: copied out, it was a memcpy of
+            // 27 lanes per link.
+            let (parents, from_i) = ws.composite.split_at_mut(i);
+            let run = &from_i[0];
+            keep(model, i, run, &mut ws.column[i]);
+            if let Some(parent) = parents.last_mut() {
+                add_inertia_to_parent(run, model.sparse_rows[i], &ws.rotation[i], model.shifts[i], &model.joints[i].placement_translation, parent);
             }
         }
     }
@@ -1263,8 +1291,15 @@ pub fn spd_solve<T: Real, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option
 /// are solved exactly as `spd_solve` solves them alone.
 #[inline(always)]
 pub fn spd_solve_lanes<T: Lane, const N: usize>(mass: &SMatrix<T, N, N>, extra: Option<&SVector<T, N>>, rhs: &mut SVector<T, N>) -> T::SimdBool {
-    // Below the diagonal: W_ij = L_ij d_j; above it, transposed: L_ij at (j, i).
     let mut l = *mass;
+    spd_solve_lanes_in_place(&mut l, extra, rhs)
+}
+
+/// [`spd_solve_lanes`] overwriting `l` (M on entry) with its factors, for a caller that no
+/// longer needs M: the same operations without the copy of M.
+#[inline(always)]
+pub fn spd_solve_lanes_in_place<T: Lane, const N: usize>(l: &mut SMatrix<T, N, N>, extra: Option<&SVector<T, N>>, rhs: &mut SVector<T, N>) -> T::SimdBool {
+    // Below the diagonal: W_ij = L_ij d_j; above it, transposed: L_ij at (j, i).
     if let Some(d) = extra {
         for i in 0..N {
             l[(i, i)] += d[i];

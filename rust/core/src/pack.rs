@@ -206,7 +206,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             let mut m = zeros::<F64x4, N, N>();
             crba_after(avx2, model, ws, m.as_mut_slice());
             let mut rhs = SVector::<F64x4, N>::from_fn(|i, _| a[i] - nle[i]);
-            let bad = solve(avx2, &m, &mut rhs);
+            let bad = solve(avx2, &mut m, &mut rhs);
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 failed[l] = bad.0[l];
                 let o = &mut o[..N];
@@ -295,18 +295,18 @@ unsafe fn crba_avx2(model: &Model, ws: &mut Workspace<F64x4>, mass: &mut [F64x4]
 }
 
 #[inline]
-fn solve<const N: usize>(avx2: bool, m: &SMatrix<F64x4, N, N>, rhs: &mut SVector<F64x4, N>) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
+fn solve<const N: usize>(avx2: bool, m: &mut SMatrix<F64x4, N, N>, rhs: &mut SVector<F64x4, N>) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: as above.
         return unsafe { solve_avx2(m, rhs) };
     }
     let _ = avx2;
-    kernel::spd_solve_lanes(m, None, rhs)
+    kernel::spd_solve_lanes_in_place(m, None, rhs)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn solve_avx2<const N: usize>(m: &SMatrix<F64x4, N, N>, rhs: &mut SVector<F64x4, N>) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
-    kernel::spd_solve_lanes(m, None, rhs)
+unsafe fn solve_avx2<const N: usize>(m: &mut SMatrix<F64x4, N, N>, rhs: &mut SVector<F64x4, N>) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
+    kernel::spd_solve_lanes_in_place(m, None, rhs)
 }
