@@ -62,59 +62,65 @@ where
         return Ok(outs);
     }
     let packs = pack_mode() != PackMode::Off;
-    // Each task's rows in every output: CHUNK rows of each part.
-    let mut tasks: Vec<Vec<&mut [std::mem::MaybeUninit<f64>]>> = (0..rows.div_ceil(CHUNK)).map(|_| Vec::with_capacity(parts)).collect();
-    for o in outs.iter_mut() {
-        for (t, c) in tasks.iter_mut().zip(o.spare_capacity_mut()[..len].chunks_mut(CHUNK * part)) {
-            t.push(c);
-        }
-    }
-    let res: Vec<uwarm_core::Result<()>> = py.detach(|| {
-        tasks
-            .into_par_iter()
-            .enumerate()
-            .map_init(
-                || (Data::new(model), Workspace::<F64x4>::new(model), vec![0.0; LANES * width]),
-                |(data, ws, buf), (c, mut dest)| {
-                    let r_end = ((c + 1) * CHUNK).min(rows);
-                    for r0 in (c * CHUNK..r_end).step_by(LANES) {
-                        let k = (r_end - r0).min(LANES);
-                        let at = (r0 - c * CHUNK) * part;
-                        let tmp = &mut buf[..k * width];
-                        if packs && k > 1 {
-                            if parts == 1 {
-                                // One output: the pack is written straight into its rows.
-                                let to = &mut dest[0][at..at + k * width];
-                                let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
-                                // SAFETY: eval_strided_uninit wrote all k × width entries of `to`.
-                                let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
-                                check_pack(failed, written, width, r0, what)?;
-                                continue;
-                            }
-                            // SAFETY: MaybeUninit<f64> has f64's layout, and eval_strided_uninit
-                            // only writes finished f64s.
-                            let to = unsafe { &mut *(&mut tmp[..] as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
-                            let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
-                            check_pack(failed, tmp, width, r0, what)?;
-                        } else {
-                            rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
-                        }
-                        // Row l's part p goes to output p's row r0 + l: in one piece if one part.
-                        if let [d] = &mut dest[..] {
-                            d[at..at + tmp.len()].write_copy_of_slice(tmp);
-                        } else {
-                            for (p, d) in dest.iter_mut().enumerate() {
-                                for (to, row) in d[at..at + k * part].chunks_exact_mut(part).zip(tmp.chunks_exact(width)) {
-                                    to.write_copy_of_slice(&row[p * part..(p + 1) * part]);
-                                }
-                            }
-                        }
+    // One task's rows: CHUNK rows of each part, `dest[p]` in output p.
+    let task = |(data, ws, buf): &mut (Option<Data>, Workspace<F64x4>, Vec<f64>), c: usize, dest: &mut [&mut [std::mem::MaybeUninit<f64>]]| -> uwarm_core::Result<()> {
+        let r_end = ((c + 1) * CHUNK).min(rows);
+        for r0 in (c * CHUNK..r_end).step_by(LANES) {
+            let k = (r_end - r0).min(LANES);
+            let at = (r0 - c * CHUNK) * part;
+            let tmp = &mut buf[..k * width];
+            if packs && k > 1 {
+                if parts == 1 {
+                    // One output: the pack is written straight into its rows.
+                    let to = &mut dest[0][at..at + k * width];
+                    let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
+                    // SAFETY: eval_strided_uninit wrote all k × width entries of `to`.
+                    let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
+                    check_pack(failed, written, width, r0, what)?;
+                    continue;
+                }
+                // SAFETY: MaybeUninit<f64> has f64's layout, and eval_strided_uninit
+                // only writes finished f64s.
+                let to = unsafe { &mut *(&mut tmp[..] as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
+                let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
+                check_pack(failed, tmp, width, r0, what)?;
+            } else {
+                // The row-by-row workspace only where a row is computed alone.
+                let data = data.get_or_insert_with(|| Data::new(model));
+                rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
+            }
+            // Row l's part p goes to output p's row r0 + l: in one piece if one part.
+            if let [d] = &mut dest[..] {
+                d[at..at + tmp.len()].write_copy_of_slice(tmp);
+            } else {
+                for (p, d) in dest.iter_mut().enumerate() {
+                    for (to, row) in d[at..at + k * part].chunks_exact_mut(part).zip(tmp.chunks_exact(width)) {
+                        to.write_copy_of_slice(&row[p * part..(p + 1) * part]);
                     }
-                    Ok(())
-                },
-            )
-            .collect()
-    });
+                }
+            }
+        }
+        Ok(())
+    };
+    // Each rayon split's scratch: the pack workspace, and a row workspace only if a row is
+    // computed alone. With one output its chunks are the tasks. Before, every call built a list
+    // of each task's chunks (a Vec per task) and every split a row workspace: without them a
+    // batched inverse dynamics on two threads took 119–120 ns a row against 129–131
+    // (docs/performance.md, 24 Dec, fifth session).
+    let init = || (None, Workspace::<F64x4>::new(model), vec![0.0; LANES * width]);
+    let res: Vec<uwarm_core::Result<()>> = if parts == 1 {
+        let out = &mut outs[0].spare_capacity_mut()[..len];
+        py.detach(|| out.par_chunks_mut(CHUNK * part).enumerate().map_init(init, |s, (c, d)| task(s, c, &mut [d])).collect())
+    } else {
+        // Each task's rows in every output: CHUNK rows of each part.
+        let mut tasks: Vec<Vec<&mut [std::mem::MaybeUninit<f64>]>> = (0..rows.div_ceil(CHUNK)).map(|_| Vec::with_capacity(parts)).collect();
+        for o in outs.iter_mut() {
+            for (t, c) in tasks.iter_mut().zip(o.spare_capacity_mut()[..len].chunks_mut(CHUNK * part)) {
+                t.push(c);
+            }
+        }
+        py.detach(|| tasks.into_par_iter().enumerate().map_init(init, |s, (c, mut d)| task(s, c, &mut d)).collect())
+    };
     for r in res {
         r.map_err(to_py)?;
     }
