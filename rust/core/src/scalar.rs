@@ -255,16 +255,46 @@ fn lookup<T: Lane, const K: usize>(x: T, table: &'static [f64; K], index: impl F
 /// rounded from 32 y/ln 2, r = hi − lo with ln2/32 in two parts so that k·hi is exact), and
 /// eʳ − 1 by its Taylor series to r⁶ (the next term is below 4e-18). Returns (2^e, 2^(j/32) as
 /// hi + lo from [`tables`], eʳ − 1).
+const EXP_K: [f64; 9] = [MAGIC, 32.0 * std::f64::consts::LOG2_E, LN2_HI / 32.0, LN2_LO / 32.0, 0.5, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0];
+static EXP_K_PACKS: [F64x4; 9] = splats(EXP_K);
+const LN_K: [f64; 10] = [MAGIC, 1023.0, LN2_HI, LN2_LO, -0.5, 1.0 / 3.0, -0.25, 0.2, -1.0 / 6.0, 1.0 / 7.0];
+static LN_K_PACKS: [F64x4; 10] = splats(LN_K);
+
+const fn splats<const K: usize>(v: [f64; K]) -> [F64x4; K] {
+    let mut out = [simba::simd::AutoSimd([0.0; LANES]); K];
+    let mut i = 0;
+    while i < K {
+        out[i] = simba::simd::AutoSimd([v[i]; LANES]);
+        i += 1;
+    }
+    out
+}
+
+/// Constant i of `vals` as a `T`. For a pack it is read through an opaque reference to its
+/// pre-splatted copy, so that the load folds into the arithmetic that uses it.
+#[inline(always)]
+fn konsts<T: Lane, const K: usize>(vals: &'static [f64; K], packs: &'static [F64x4; K]) -> impl Fn(usize) -> T {
+    let p: &[F64x4; K] = if is_pack::<T>() { std::hint::black_box(packs) } else { packs };
+    move |i| {
+        if is_pack::<T>() {
+            // SAFETY: T is F64x4 (checked).
+            unsafe { std::mem::transmute_copy(&p[i]) }
+        } else {
+            c(vals[i])
+        }
+    }
+}
+
 #[inline(always)]
 fn exp_parts<T: Lane>(y: T) -> (T, T, T, T) {
-    let magic: T = c(MAGIC);
+    let kk = konsts::<T, 9>(&EXP_K, &EXP_K_PACKS);
+    let magic: T = kk(0);
     let mb = MAGIC.to_bits();
-    let kb = y * c(32.0 * std::f64::consts::LOG2_E) + magic;
+    let kb = y * kk(1) + magic;
     let k = kb - magic;
-    let r = (y - k * c(LN2_HI / 32.0)) - k * c(LN2_LO / 32.0);
+    let r = (y - k * kk(2)) - k * kk(3);
     let r2 = r * r;
-    let (c2, c3, c4, c5, c6) = (0.5, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0);
-    let p = r + r2 * ((c::<T>(c2) + r * c(c3)) + r2 * ((c::<T>(c4) + r * c(c5)) + r2 * c(c6)));
+    let p = r + r2 * ((kk(4) + r * kk(5)) + r2 * ((kk(6) + r * kk(7)) + r2 * kk(8)));
     // The low bits of kb hold k (two's complement): j = k mod 32, e = ⌊k/32⌋.
     let scale = map_bits(kb, |b| (((b.wrapping_sub(mb) as i64) >> 5) + 1023).wrapping_shl(52) as u64);
     let t_hi = lookup(kb, &tables::EXP2_HI, |b| (b & 31) as usize);
@@ -297,19 +327,19 @@ fn expm1_core<T: Lane>(y: T) -> T {
 /// to r⁷ (the next term is below 3e-18).
 #[inline(always)]
 fn ln_core<T: Lane>(x: T) -> T {
-    let magic: T = c(MAGIC);
+    let kk = konsts::<T, 10>(&LN_K, &LN_K_PACKS);
+    let magic: T = kk(0);
     let mb = MAGIC.to_bits();
     // The exponent as a float: the biased exponent's bits added to MAGIC's, then MAGIC taken off.
-    let e = (map_bits(x, |b| (b >> 52).wrapping_add(mb)) - magic) - c(1023.0);
+    let e = (map_bits(x, |b| (b >> 52).wrapping_add(mb)) - magic) - kk(1);
     let m = map_bits(x, |b| (b & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
     let centre = map_bits(x, |b| (b & 0x000f_c000_0000_0000) | 0x3ff0_2000_0000_0000);
     let index = |b: u64| ((b >> 46) & 63) as usize;
     let r = (m - centre) * lookup(x, &tables::INV_C, index);
     let r2 = r * r;
-    let (c2, c3, c4, c5, c6, c7) = (-0.5, 1.0 / 3.0, -0.25, 0.2, -1.0 / 6.0, 1.0 / 7.0);
-    let p = r + r2 * ((c::<T>(c2) + r * c(c3)) + r2 * ((c::<T>(c4) + r * c(c5)) + r2 * (c::<T>(c6) + r * c(c7))));
-    let hi = e * c(LN2_HI) + lookup(x, &tables::LN_C_HI, index);
-    let lo = e * c(LN2_LO) + lookup(x, &tables::LN_C_LO, index) + p;
+    let p = r + r2 * ((kk(4) + r * kk(5)) + r2 * ((kk(6) + r * kk(7)) + r2 * (kk(8) + r * kk(9))));
+    let hi = e * kk(2) + lookup(x, &tables::LN_C_HI, index);
+    let lo = e * kk(3) + lookup(x, &tables::LN_C_LO, index) + p;
     hi + lo
 }
 
