@@ -159,9 +159,9 @@ def test_batched_mass_matrix_and_breakdown_equal_the_loop(simd):
 
 
 def test_batched_calls_in_turn_keep_their_results(simd):
-    # The bindings reuse the buffers of batched inputs from call to call (docs/performance.md,
-    # 22 Dec evening): calls of other sizes, and inputs changed in between, must neither change
-    # an earlier result nor leak into a later one.
+    # The bindings read C-ordered float64 inputs in place and reuse the buffers of copied ones
+    # from call to call (docs/performance.md, 22 Dec evening): calls of other sizes, and inputs
+    # changed in between, must neither change an earlier result nor leak into a later one.
     rng = np.random.default_rng(10)
     kept = []
     for rows in (300, 7, 1001, 5, 300):
@@ -176,14 +176,15 @@ def test_batched_calls_in_turn_keep_their_results(simd):
         assert np.array_equal(mm, np.array([ARM.mass_matrix(x) for x in q]))
 
 
-def test_large_batches_are_read_in_parallel_and_checked_as_small_ones(simd):
-    # From 2^15 entries (5 462 rows of 6) a C-ordered float64 input is copied and checked in
-    # blocks over rayon's pool (docs/performance.md, 24 Dec): the same rows as the loop, and the
-    # same error as the serial check, naming the first bad row of the first bad argument.
+def test_large_batches_are_read_in_place_and_checked_as_small_ones(simd):
+    # A C-ordered float64 input is read in place, its entries checked pack by pack as the batch
+    # reads them (docs/performance.md, 24 Dec, sixth session): the same rows as the loop, and the
+    # same error as a check of every argument up front, naming the first bad row of the first bad
+    # argument, before any error of the computation.
     rng = np.random.default_rng(11)
-    rows = 6000
+    rows = 6001  # the last row is computed alone (rows_one_by_one), the rest in packs of four
     q, v, a = rng.uniform(-1.5, 1.5, (rows, N)), rng.uniform(-1.0, 1.0, (rows, N)), rng.uniform(-2.0, 2.0, (rows, N))
-    pick = [0, 1, 4095, 4096, 5461, 5999]
+    pick = [0, 1, 4095, 4096, 5461, 5999, 6000]
     np.testing.assert_array_equal(ARM.inverse_dynamics(q, v, a)[pick], np.array([ARM.inverse_dynamics(q[i], v[i], a[i]) for i in pick]))
     np.testing.assert_array_equal(ARM.forward_dynamics(q, v, a)[pick], np.array([ARM.forward_dynamics(q[i], v[i], a[i]) for i in pick]))
     np.testing.assert_array_equal(ARM.mass_matrix(q)[pick], np.array([ARM.mass_matrix(q[i]) for i in pick]))
@@ -193,21 +194,37 @@ def test_large_batches_are_read_in_parallel_and_checked_as_small_ones(simd):
     bad_q[5800, 1] = np.nan
     with pytest.raises(errors.NonFiniteError, match=r"qd\[5000\]\[2\] is inf"):
         ARM.inverse_dynamics(q, bad_v, a)
-    # q is read before qd: its first bad row is the one named.
+    # q is checked before qd: its first bad row is the one named, though qd's comes first.
     with pytest.raises(errors.NonFiniteError, match=r"q\[5500\]\[4\] is NaN"):
         ARM.inverse_dynamics(bad_q, bad_v, a)
     with pytest.raises(errors.NonFiniteError, match=r"q\[5500\]\[4\] is NaN"):
         ARM.mass_matrix(bad_q)
-    # A result that is not finite deep in a batch names its row (the pack written in place).
+    with pytest.raises(errors.NonFiniteError, match=r"tau\[5000\]\[2\] is inf"):
+        ARM.forward_dynamics(q, v, bad_v)
+    # The row computed alone is checked too.
+    last = a.copy()
+    last[6000, 5] = -np.inf
+    with pytest.raises(errors.NonFiniteError, match=r"qdd\[6000\]\[5\] is -inf"):
+        ARM.inverse_dynamics(q, v, last)
+    # A result that is not finite deep in a batch names its row (the pack written in place)...
     huge = v.copy()
     huge[4097] = 1e300
     with pytest.raises(errors.NonFiniteError, match="row 4097"):
         ARM.inverse_dynamics(q, huge, a)
+    # ...unless an argument has a non-finite entry, in any later row: that is named instead.
+    with pytest.raises(errors.NonFiniteError, match=r"qdd\[6000\]\[5\] is -inf"):
+        ARM.inverse_dynamics(q, huge, last)
+    # Read in place, the arguments are left as they were, read-only ones included.
+    frozen = [x.copy() for x in (q, v, a)]
+    for x in frozen:
+        x.flags.writeable = False
+    np.testing.assert_array_equal(ARM.inverse_dynamics(*frozen)[pick], ARM.inverse_dynamics(q, v, a)[pick])
+    assert all(np.array_equal(x, y) for x, y in zip(frozen, (q, v, a)))
 
 
 def test_batched_inputs_in_any_layout_or_real_dtype_equal_their_float64_copy():
-    # The batched arguments are read by one copy when C-contiguous float64 and element by element
-    # otherwise: Fortran order, a strided view, integers and float32 must give the same rows.
+    # The batched arguments are read in place when C-contiguous float64 and copied element by
+    # element otherwise: Fortran order, a strided view, integers and float32 must give the same rows.
     rng = np.random.default_rng(9)
     q = rng.uniform(-1.5, 1.5, (33, N))
     v = rng.uniform(-1.0, 1.0, (33, N))

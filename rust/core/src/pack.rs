@@ -61,6 +61,14 @@ pub struct Strided<'a> {
     pub stride: usize,
 }
 
+impl<'a> Strided<'a> {
+    /// Row `r`'s first `n` entries.
+    #[inline(always)]
+    pub fn row(&self, r: usize, n: usize) -> &'a [f64] {
+        &self.data[r * self.stride..][..n]
+    }
+}
+
 /// [`eval`] for rows `r0..r0 + k` (1 ≤ k ≤ [`LANES`]) of the arguments (q, q̇, q̈ or τ), into
 /// uninitialised memory: the first `k × query.width(dof)` entries of `out` are written (and only
 /// those), so that a batch's output needs no zeroing pass and no copy from a buffer of its own

@@ -111,18 +111,25 @@ pub fn sin_cos_poly<T: Lane>(x: T) -> (T, T) {
     if small.none() {
         return x.simd_sin_cos();
     }
-    let magic: T = c(MAGIC);
-    let kb = x * c(std::f64::consts::FRAC_2_PI) + magic;
+    // The constants are read as packs through an opaque reference (see [`konsts`]).
+    const K: [f64; 19] = [
+        MAGIC, std::f64::consts::FRAC_2_PI, PIO2_1, PIO2_2, PIO2_3, PIO2_4, 0.5,
+        S[0], S[1], S[2], S[3], S[4], S[5], C[0], C[1], C[2], C[3], C[4], C[5],
+    ];
+    static PACKS: [F64x4; 19] = splats(K);
+    let kk = konsts::<T, 19>(&K, &PACKS);
+    let magic: T = kk(0);
+    let kb = x * kk(1) + magic;
     let k = kb - magic;
     // Each k·part of 25 bits is exact (|k| < 2²⁸). Where r cancels to near 0 (the zeros of sin
     // and cos) each difference but the last is exact too (its operands are within a factor 2),
     // so r is within about an ulp of x − k π/2 there as well.
-    let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_4);
+    let r = (((x - k * kk(2)) - k * kk(3)) - k * kk(4)) - k * kk(5);
     let z = r * r;
-    let ps = c::<T>(S[0]) + z * (c::<T>(S[1]) + z * (c::<T>(S[2]) + z * (c::<T>(S[3]) + z * (c::<T>(S[4]) + z * c::<T>(S[5])))));
-    let pc = c::<T>(C[0]) + z * (c::<T>(C[1]) + z * (c::<T>(C[2]) + z * (c::<T>(C[3]) + z * (c::<T>(C[4]) + z * c::<T>(C[5])))));
+    let ps = kk(7) + z * (kk(8) + z * (kk(9) + z * (kk(10) + z * (kk(11) + z * kk(12)))));
+    let pc = kk(13) + z * (kk(14) + z * (kk(15) + z * (kk(16) + z * (kk(17) + z * kk(18)))));
     let sr = r + r * z * ps;
-    let cr = (T::one() - z * c(0.5)) + z * z * pc;
+    let cr = (T::one() - z * kk(6)) + z * z * pc;
     // The quadrant n = k mod 4, the two low bits of kb (they hold k in two's complement):
     // sin x = (sin r, cos r, −sin r, −cos r) and cos x = (cos r, −sin r, −cos r, sin r) for
     // n = 0, 1, 2, 3. Chosen and negated on the bits (a negation is the sign bit flipped): as
@@ -251,10 +258,7 @@ fn lookup<T: Lane, const K: usize>(x: T, table: &'static [f64; K], index: impl F
     map_bits(x, |b| table[index(b) % K].to_bits())
 }
 
-/// The table-driven reduction of eʸ: y = (32 e + j) ln2/32 + r with |r| ≤ ln2/64 (k = 32 e + j
-/// rounded from 32 y/ln 2, r = hi − lo with ln2/32 in two parts so that k·hi is exact), and
-/// eʳ − 1 by its Taylor series to r⁶ (the next term is below 4e-18). Returns (2^e, 2^(j/32) as
-/// hi + lo from [`tables`], eʳ − 1).
+/// The constants of [`exp_parts`] and [`ln_core`], and their packs (see [`konsts`]).
 const EXP_K: [f64; 9] = [MAGIC, 32.0 * std::f64::consts::LOG2_E, LN2_HI / 32.0, LN2_LO / 32.0, 0.5, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0];
 static EXP_K_PACKS: [F64x4; 9] = splats(EXP_K);
 const LN_K: [f64; 10] = [MAGIC, 1023.0, LN2_HI, LN2_LO, -0.5, 1.0 / 3.0, -0.25, 0.2, -1.0 / 6.0, 1.0 / 7.0];
@@ -271,7 +275,10 @@ const fn splats<const K: usize>(v: [f64; K]) -> [F64x4; K] {
 }
 
 /// Constant i of `vals` as a `T`. For a pack it is read through an opaque reference to its
-/// pre-splatted copy, so that the load folds into the arithmetic that uses it.
+/// pre-splatted copy, so that the load folds into the arithmetic that uses it as a memory
+/// operand; a `c(x)` constant is instead broadcast into a register before each use (measured:
+/// 423 such broadcasts in an inverse-dynamics pack; docs/performance.md, 24 Dec, sixth session).
+/// The same value either way, so the same bits.
 #[inline(always)]
 fn konsts<T: Lane, const K: usize>(vals: &'static [f64; K], packs: &'static [F64x4; K]) -> impl Fn(usize) -> T {
     let p: &[F64x4; K] = if is_pack::<T>() { std::hint::black_box(packs) } else { packs };
@@ -285,6 +292,10 @@ fn konsts<T: Lane, const K: usize>(vals: &'static [f64; K], packs: &'static [F64
     }
 }
 
+/// The table-driven reduction of eʸ: y = (32 e + j) ln2/32 + r with |r| ≤ ln2/64 (k = 32 e + j
+/// rounded from 32 y/ln 2, r = hi − lo with ln2/32 in two parts so that k·hi is exact), and
+/// eʳ − 1 by its Taylor series to r⁶ (the next term is below 4e-18). Returns (2^e, 2^(j/32) as
+/// hi + lo from [`tables`], eʳ − 1).
 #[inline(always)]
 fn exp_parts<T: Lane>(y: T) -> (T, T, T, T) {
     let kk = konsts::<T, 9>(&EXP_K, &EXP_K_PACKS);

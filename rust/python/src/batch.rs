@@ -24,8 +24,14 @@ const CHUNK: usize = 64;
 /// `f(model, data, row, out_row)` in SIMD mode "off" and for a last row alone: the same results
 /// bit for bit, and the same errors. `what` names the computation in errors (a non-finite result
 /// included). `args` are the (q, q̇, q̈ or τ) of every row ([`crate::convert::Rows::strided`]),
-/// whose entries [`crate::convert::Rows`] has checked (finite, dof per row, the row named in its
-/// error) before any row is computed, so no row of a pack is refused here.
+/// dof entries a row.
+///
+/// The arguments' entries are checked as they are read (each pack's rows, a few vector
+/// instructions, while they are in the cache for the pack; docs/performance.md, 24 Dec, sixth
+/// session). If any row fails, every argument is checked in full, in order, before the failure
+/// is reported: a non-finite entry is named (`q[3]`, as [`crate::convert::check_rows`] names
+/// it) in preference to an error of the computation, whichever row it is in. `names` are the
+/// arguments' names.
 ///
 /// A row's `query.width(dof)` values are `parts` equal parts, and each part goes to an array of
 /// its own (rows × width / parts): one for every query but the breakdown, whose six effects are
@@ -41,6 +47,7 @@ pub fn run_packed<F>(
     parts: usize,
     temperature: f64,
     args: [Strided<'_>; 3],
+    names: [&str; 3],
     f: F,
 ) -> PyResult<Vec<Vec<f64>>>
 where
@@ -68,6 +75,10 @@ where
         for r0 in (c * CHUNK..r_end).step_by(LANES) {
             let k = (r_end - r0).min(LANES);
             let at = (r0 - c * CHUNK) * part;
+            if let Some(e) = non_finite(&args, names, r0, k, n) {
+                // Reported after every argument is checked in full, in order (below).
+                return Err(e);
+            }
             let tmp = &mut buf[..k * width];
             if packs && k > 1 {
                 if parts == 1 {
@@ -121,8 +132,13 @@ where
         }
         py.detach(|| tasks.into_par_iter().enumerate().map_init(init, |s, (c, mut d)| task(s, c, &mut d)).collect())
     };
-    for r in res {
-        r.map_err(to_py)?;
+    if let Some(e) = res.into_iter().find_map(|r| r.err()) {
+        // The first non-finite entry of the arguments, in order, else the first row's failure.
+        for (a, name) in args.iter().zip(names) {
+            let batched = a.stride > 0;
+            crate::convert::check_rows(name, if batched { &a.data[..rows * n] } else { &a.data[..n] }, n, batched.then_some(rows))?;
+        }
+        return Err(to_py(e));
     }
     for o in outs.iter_mut() {
         // SAFETY: every task returned Ok, and each wrote every entry of its rows in every output
@@ -132,6 +148,21 @@ where
         unsafe { o.set_len(len) };
     }
     Ok(outs)
+}
+
+/// The first non-finite entry of rows `r0..r0 + k` of `args`, named as
+/// [`crate::convert::check_rows`] names it. Checked at once per argument (vector instructions),
+/// entry by entry only to name it.
+fn non_finite(args: &[Strided<'_>; 3], names: [&str; 3], r0: usize, k: usize, n: usize) -> Option<Error> {
+    for (a, name) in args.iter().zip(names) {
+        let s = &a.data[r0 * a.stride..(r0 + k - 1) * a.stride + n];
+        if !crate::convert::all_finite(s) {
+            let i = s.iter().position(|v| !v.is_finite())?;
+            let label = if a.stride > 0 { format!("{name}[{}]", r0 + i / n.max(1)) } else { name.to_string() };
+            return Some(Error::NonFinite { name: label, index: i % n.max(1), value: s[i] });
+        }
+    }
+    None
 }
 
 /// The first failing row of a pack whose rows start at `r0` (`width` values each in `out`): its
@@ -182,6 +213,6 @@ fn at_row(e: Error, what: &str, r: usize) -> Error {
 }
 
 /// The number of rows of a batch (`None` if no argument is batched).
-pub fn batch_rows(args: &[(&str, &Rows)]) -> PyResult<Option<usize>> {
+pub fn batch_rows(args: &[(&str, &Rows<'_>)]) -> PyResult<Option<usize>> {
     crate::convert::common_rows(args)
 }

@@ -354,11 +354,19 @@ pub fn vec_2d<'py>(py: Python<'py>, v: Vec<f64>, r: usize, c: usize) -> PyResult
 }
 
 /// Joint vectors, one (shape (n,)) or a batch (shape (rows, n)), finite, row-major.
-pub struct Rows {
+pub struct Rows<'a> {
     /// The entries.
-    pub data: Spare,
+    data: RowData<'a>,
     /// `None` for a single vector, `Some(rows)` for a batch.
     pub rows: Option<usize>,
+}
+
+/// The entries of [`Rows`]: copied, or a C-ordered float64 array's own, read in place.
+enum RowData<'a> {
+    Copied(Spare),
+    /// The array's entries, with rust-numpy's shared borrow of it held as long as they are read
+    /// (so no Rust extension that borrows through rust-numpy can write the array meanwhile).
+    InPlace(&'a [f64], #[allow(dead_code)] numpy::PyReadonlyArray2<'a, f64>),
 }
 
 /// Buffers of batched inputs kept for reuse on this thread: at most [`SPARE_COUNT`] of them,
@@ -420,42 +428,49 @@ impl Drop for Spare {
     }
 }
 
-impl Rows {
-    /// Row `r` (the single vector for every r if not batched).
-    #[inline(always)]
-    pub fn row(&self, r: usize, n: usize) -> &[f64] {
-        match self.rows {
-            None => &self.data[..n],
-            Some(_) => &self.data[r * n..(r + 1) * n],
+impl Rows<'_> {
+    fn entries(&self) -> &[f64] {
+        match &self.data {
+            RowData::Copied(s) => s,
+            RowData::InPlace(s, _) => s,
         }
     }
 
     /// The rows as a [`uwarm_core::pack::Strided`] argument (stride 0 if not batched).
     pub fn strided(&self, n: usize) -> uwarm_core::pack::Strided<'_> {
-        uwarm_core::pack::Strided { data: &self.data, stride: if self.rows.is_some() { n } else { 0 } }
+        uwarm_core::pack::Strided { data: self.entries(), stride: if self.rows.is_some() { n } else { 0 } }
     }
 }
 
-/// Read `(n,)` or `(rows, n)` finite real numbers.
-pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
+/// Read `(n,)` or `(rows, n)` real numbers, finite. A C-ordered float64 `(rows, n)` array is
+/// read in place, without a copy, for as long as the `Rows` lives, and its entries are checked
+/// as the batch reads them ([`crate::batch::run_packed`]: the first non-finite entry is named as
+/// here, before any error of the computation); any other input is copied and checked here. The
+/// batched analysis reads the array without the GIL, as numpy's own functions read their
+/// operands (docs/performance.md, 24 Dec, sixth session).
+pub fn rows<'a>(obj: &'a Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows<'a>> {
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
         let mut b: Buf = [0.0; uwarm_core::model::MAX_DOF];
         if n <= b.len() {
             read_into(arr.as_any(), name, n, &mut b)?;
-            return Ok(Rows { data: b[..n].to_vec().into(), rows: None });
+            return Ok(Rows { data: RowData::Copied(b[..n].to_vec().into()), rows: None });
         }
     }
     if let Ok(arr) = obj.cast::<PyArray2<f64>>() {
-        // SAFETY: as in `read_into`: read and copied at once while we hold the GIL. Row-major
-        // only (`as_slice` also accepts Fortran order, whose slice is column by column).
-        if let (true, true, Ok(s)) = (arr.shape()[1] == n, arr.is_c_contiguous(), unsafe { arr.as_slice() }) {
-            let rows = arr.shape()[0];
-            let mut data = Spare::take();
-            if !copy_if_finite(s, &mut data.0) {
-                // Some entry is not finite (the GIL is held, so `s` is as it was): name it.
-                check_rows(name, s, n, Some(rows))?;
+        // Row-major only (`as_slice` also accepts Fortran order, whose slice is column by
+        // column). rust-numpy's shared borrow is taken first: if some Rust code holds the array
+        // for writing, it is copied below instead.
+        if let (true, true, Ok(guard)) = (arr.shape()[1] == n, arr.is_c_contiguous(), arr.try_readonly()) {
+            // SAFETY: `arr` is alive and C-contiguous for 'a (we hold a reference to it, so it
+            // cannot be resized), and the shared borrow held beside the slice keeps every
+            // rust-numpy writer out. Python code writing the array while a batch reads it without
+            // the GIL is a data race of that code's making, as with numpy's own functions: the
+            // rows it touches get unspecified values, and no more (the dynamics only does
+            // arithmetic on them, its table lookups are bounded, and a non-finite entry or
+            // result is reported).
+            if let Ok(s) = unsafe { arr.as_slice() } {
+                return Ok(Rows { data: RowData::InPlace(s, guard), rows: Some(arr.shape()[0]) });
             }
-            return Ok(Rows { data, rows: Some(rows) });
         }
     }
     let a = real_array(obj).map_err(|r| r.named(name))?;
@@ -474,7 +489,7 @@ pub fn rows(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Rows> {
         _ => return Err(shape_err()),
     };
     check_rows(name, &a.data, n, rows)?;
-    Ok(Rows { data: a.data.into(), rows })
+    Ok(Rows { data: RowData::Copied(a.data.into()), rows })
 }
 
 /// Whether every entry of `s` is finite, without an early exit, so that it compiles to vector
@@ -485,49 +500,8 @@ pub fn all_finite(s: &[f64]) -> bool {
     s.iter().fold(0u64, |bad, v| bad | (!(v.abs() <= f64::MAX) as u64)) == 0
 }
 
-/// Entries from which [`copy_if_finite`] splits the copy over rayon's pool (2¹⁵: 256 kB, from a
-/// 5 462-row input of a 6-DOF arm).
-const PARALLEL_COPY: usize = 1 << 15;
-
-/// Entries per task of a parallel [`copy_if_finite`] (32 kB, within the L1 cache).
-const COPY_BLOCK: usize = 4096;
-
-/// Append `s` to `dst` if every entry is finite (true), else false with `dst` in any state: one
-/// pass in blocks that stay in the L1 cache, each checked by [`all_finite`], then copied. From
-/// [`PARALLEL_COPY`] entries the blocks are split over rayon's pool: the caller holds the GIL
-/// throughout, so no Python code runs during the copy, as in the serial one (the pool's threads
-/// never touch Python). Serial, the copy and check of a 10⁴-row batch's inputs were 10 ns a
-/// row of the 155 of a batched `inverse_dynamics` on two threads (docs/performance.md, 24 Dec).
-fn copy_if_finite(s: &[f64], dst: &mut Vec<f64>) -> bool {
-    use rayon::prelude::*;
-    // Blocks of 512 checked, then copied; false at the first that is not finite.
-    let copy = |from: &[f64], to: &mut [std::mem::MaybeUninit<f64>]| {
-        from.chunks(512).zip(to.chunks_mut(512)).all(|(f, t)| {
-            let ok = all_finite(f);
-            if ok {
-                t.write_copy_of_slice(f);
-            }
-            ok
-        })
-    };
-    dst.reserve(s.len());
-    let start = dst.len();
-    let spare = &mut dst.spare_capacity_mut()[..s.len()];
-    let ok = if s.len() < PARALLEL_COPY {
-        copy(s, spare)
-    } else {
-        spare.par_chunks_mut(COPY_BLOCK).zip(s.par_chunks(COPY_BLOCK)).all(|(to, from)| copy(from, to))
-    };
-    if ok {
-        // SAFETY: every block returned true, and each wrote its entries (`write_copy_of_slice`),
-        // so the s.len() entries after `start` are initialised.
-        unsafe { dst.set_len(start + s.len()) };
-    }
-    ok
-}
-
 /// Every entry finite; the error names the row of a batch (`q[3]`) and the index in it.
-fn check_rows(name: &str, data: &[f64], n: usize, rows: Option<usize>) -> PyResult<()> {
+pub fn check_rows(name: &str, data: &[f64], n: usize, rows: Option<usize>) -> PyResult<()> {
     match data.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(i) => {
@@ -541,7 +515,7 @@ fn check_rows(name: &str, data: &[f64], n: usize, rows: Option<usize>) -> PyResu
 }
 
 /// The common number of rows of batched arguments (`None` if none is batched).
-pub fn common_rows(args: &[(&str, &Rows)]) -> PyResult<Option<usize>> {
+pub fn common_rows(args: &[(&str, &Rows<'_>)]) -> PyResult<Option<usize>> {
     let mut found: Option<(&str, usize)> = None;
     for (name, r) in args {
         if let Some(k) = r.rows {

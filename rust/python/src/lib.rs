@@ -299,8 +299,8 @@ impl ArmModel {
             let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
             let input = [q.strided(n), v.strided(n), a.strided(n)];
-            let out = batch::run_packed(py, &self.model, "inverse_dynamics", rows, Query::InverseDynamics, 1, t, input, |m, d, r, o| {
-                o.copy_from_slice(core::rnea(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?.as_slice());
+            let out = batch::run_packed(py, &self.model, "inverse_dynamics", rows, Query::InverseDynamics, 1, t, input, ["q", "qd", "qdd"], |m, d, r, o| {
+                o.copy_from_slice(core::rnea(m, d, input[0].row(r, n), input[1].row(r, n), input[2].row(r, n), t)?.as_slice());
                 Ok(())
             })?;
             let out = batch::one(out);
@@ -334,8 +334,8 @@ impl ArmModel {
             let (q, v, a) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(qdd, "qdd", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("qdd", &a)])?.unwrap_or(1);
             let input = [q.strided(n), v.strided(n), a.strided(n)];
-            let parts = batch::run_packed(py, &self.model, "torque_breakdown", rows, Query::Breakdown, BREAKDOWN_KEYS.len(), t, input, |m, d, r, o| {
-                let b = core::rnea_breakdown(m, d, q.row(r, n), v.row(r, n), a.row(r, n), t)?;
+            let parts = batch::run_packed(py, &self.model, "torque_breakdown", rows, Query::Breakdown, BREAKDOWN_KEYS.len(), t, input, ["q", "qd", "qdd"], |m, d, r, o| {
+                let b = core::rnea_breakdown(m, d, input[0].row(r, n), input[1].row(r, n), input[2].row(r, n), t)?;
                 for (k, part) in breakdown_parts(b).iter().enumerate() {
                     o[k * n..(k + 1) * n].copy_from_slice(part);
                 }
@@ -368,8 +368,8 @@ impl ArmModel {
             let q = convert::rows(q, "q", n)?;
             let rows = q.rows.unwrap_or(1);
             let input = [q.strided(n), q.strided(n), q.strided(n)];
-            let out = batch::run_packed(py, &self.model, "mass_matrix", rows, Query::MassMatrix, 1, 25.0, input, |m, d, r, o| {
-                let mm = core::crba(m, d, q.row(r, n))?;
+            let out = batch::run_packed(py, &self.model, "mass_matrix", rows, Query::MassMatrix, 1, 25.0, input, ["q", "q", "q"], |m, d, r, o| {
+                let mm = core::crba(m, d, input[0].row(r, n))?;
                 for i in 0..n {
                     for j in 0..n {
                         o[i * n + j] = mm[(i, j)];
@@ -439,8 +439,8 @@ impl ArmModel {
             let (q, v, u) = (convert::rows(q, "q", n)?, convert::rows(qd, "qd", n)?, convert::rows(tau, "tau", n)?);
             let rows = batch::batch_rows(&[("q", &q), ("qd", &v), ("tau", &u)])?.unwrap_or(1);
             let input = [q.strided(n), v.strided(n), u.strided(n)];
-            let out = batch::run_packed(py, &self.model, "forward_dynamics", rows, Query::ForwardDynamics, 1, t, input, |m, d, r, o| {
-                o.copy_from_slice(core::forward_dynamics(m, d, q.row(r, n), v.row(r, n), u.row(r, n), t)?.as_slice());
+            let out = batch::run_packed(py, &self.model, "forward_dynamics", rows, Query::ForwardDynamics, 1, t, input, ["q", "qd", "tau"], |m, d, r, o| {
+                o.copy_from_slice(core::forward_dynamics(m, d, input[0].row(r, n), input[1].row(r, n), input[2].row(r, n), t)?.as_slice());
                 Ok(())
             })?;
             let out = batch::one(out);
