@@ -48,7 +48,7 @@ pub fn eval(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: &[RowI
     assert!(!rows.is_empty() && rows.len() <= LANES, "pack::eval: 1 to {LANES} rows");
     // SAFETY: MaybeUninit<f64> has f64's layout, and `eval_with` only writes finished f64s.
     let out = unsafe { &mut *(out as *mut [f64] as *mut [MaybeUninit<f64>]) };
-    eval_with(model, ws, query, Rows::Listed(rows), temperature, out)
+    eval_with(model, ws, query, Rows::Listed(rows), temperature, out).singular
 }
 
 /// One argument of a batch whose rows lie one after another: row r is
@@ -77,13 +77,26 @@ impl<'a> Strided<'a> {
 /// were written field by field and read back whole, loads that waited on stores they could not
 /// be forwarded from: a seventh of a batch's time outside the kernel (docs/performance.md,
 /// 24 Dec, second session).
-pub fn eval_strided_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, args: [Strided<'_>; 3], r0: usize, k: usize, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+pub fn eval_strided_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Query, args: [Strided<'_>; 3], r0: usize, k: usize, temperature: f64, out: &mut [MaybeUninit<f64>]) -> Found {
     assert!((1..=LANES).contains(&k), "pack::eval: 1 to {LANES} rows");
     let n = model.dof();
     for a in &args {
         assert!((r0 + k - 1) * a.stride + n <= a.data.len(), "pack::eval: rows {r0}..{} out of the arguments", r0 + k);
     }
     eval_with(model, ws, query, Rows::Strided(args, r0, k), temperature, out)
+}
+
+/// What a pack's evaluation found besides its results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Found {
+    /// Lane by lane, a mass matrix not positive definite (forward dynamics).
+    pub singular: [bool; LANES],
+    /// Whether every entry the query reads (q, and q̇ and q̈ or τ but for the mass matrix) of
+    /// every lane is finite: checked on the packs once gathered, so a batch reads its arguments
+    /// once (docs/performance.md, 24 Dec, sixth session).
+    pub inputs_finite: bool,
+    /// Whether every result of every lane is finite (checked on the packs, as the inputs).
+    pub outputs_finite: bool,
 }
 
 /// A pack's rows: listed, or `k` consecutive rows from `r0` of strided arguments.
@@ -117,7 +130,7 @@ impl<'a> Rows<'a, '_> {
 }
 
 #[inline(always)]
-fn eval_with(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+fn eval_with(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> Found {
     assert!(out.len() >= rows.len() * query.width(model.dof()), "pack::eval: output too short");
     crate::with_dof!(model.dof(), N => {
         #[cfg(target_arch = "x86_64")]
@@ -134,12 +147,12 @@ fn eval_with(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<
 /// as many instructions per row as a fifth of the mass matrix (docs/performance.md, 23 Dec).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> Found {
     eval_n::<N>(model, ws, query, rows, temperature, out)
 }
 
 #[inline(always)]
-fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> [bool; LANES] {
+fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> Found {
     // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
     // an inverse-dynamics pack), and so were the row closure and an array `map` unless always
     // inlined. Each row is sliced to N once, so the loads need no bounds checks. Each joint's
@@ -155,20 +168,36 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             to[i] = AutoSimd([x0[i], x1[i], x2[i], x3[i]]);
         }
     }
+    // Every lane's entries finite: |x| ≤ MAX fails for ±∞ and NaN, ORed as integers (no early
+    // exit) so that it stays a few vector instructions a pack.
+    #[inline(always)]
+    fn bad(x: &[F64x4]) -> u64 {
+        let mut bad = 0u64;
+        for p in x {
+            for l in 0..LANES {
+                bad |= !(p.0[l].abs() <= f64::MAX) as u64;
+            }
+        }
+        bad
+    }
     gather([r0.0, r1.0, r2.0, r3.0], &mut q);
+    let mut bad_inputs = bad(&q[..]);
     if query != Query::MassMatrix {
         gather([r0.1, r1.1, r2.1, r3.1], &mut v);
         gather([r0.2, r1.2, r2.2, r3.2], &mut a);
+        bad_inputs |= bad(&v[..]) | bad(&a[..]);
     }
     let t = AutoSimd([temperature; LANES]);
     let width = query.width(N);
     let mut failed = [false; LANES];
     let avx2 = pack_mode() == PackMode::Avx2;
+    let bad_outputs;
     match query {
         Query::InverseDynamics => {
             let mut tau = [AutoSimd([0.0; LANES]); N];
             let pass = Pass { effects: model.effects, gravity: true, separate: false };
             rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, None);
+            bad_outputs = bad(&tau[..]);
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 let o = &mut o[..N];
                 for i in 0..N {
@@ -181,6 +210,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             let mut parts = [[AutoSimd([0.0; LANES]); 6]; N];
             let pass = Pass { effects: model.effects, gravity: true, separate: true };
             rnea(avx2, model, ws, &q, &v, &a, t, pass, &mut tau, Some(&mut parts[..]));
+            bad_outputs = parts.iter().fold(0, |b, p| b | bad(&p[..]));
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 let o = &mut o[..6 * N];
                 // [rigid body, buoyancy, drag, added mass, rotor, friction] per joint, reordered
@@ -195,6 +225,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
         Query::MassMatrix => {
             let mut m = zeros::<F64x4, N, N>();
             crba(avx2, model, ws, &q, m.as_mut_slice());
+            bad_outputs = bad(m.as_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 let o = &mut o[..N * N];
                 for i in 0..N {
@@ -214,9 +245,10 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             let mut m = zeros::<F64x4, N, N>();
             crba_after(avx2, model, ws, m.as_mut_slice());
             let mut rhs = SVector::<F64x4, N>::from_fn(|i, _| a[i] - nle[i]);
-            let bad = solve(avx2, &mut m, &mut rhs);
+            let singular = solve(avx2, &mut m, &mut rhs);
+            bad_outputs = bad(rhs.as_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
-                failed[l] = bad.0[l];
+                failed[l] = singular.0[l];
                 let o = &mut o[..N];
                 for i in 0..N {
                     o[i].write(rhs[i].0[l]);
@@ -224,7 +256,7 @@ fn eval_n<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query
             }
         }
     }
-    failed
+    Found { singular: failed, inputs_finite: bad_inputs == 0, outputs_finite: bad_outputs == 0 }
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -494,22 +494,28 @@ static PACK_MODE: AtomicU8 = AtomicU8::new(u8::MAX);
 
 /// The mode in force: set by [`set_pack_mode`], else from the environment variable
 /// `UWARM_SIMD` (`off`, `lanes` or `avx2`), else AVX2 where the CPU has it, else lanes.
+/// Inlined (it is read twice a pack): the first call's look-up is a function of its own.
+#[inline]
 pub fn pack_mode() -> PackMode {
     match PACK_MODE.load(Ordering::Relaxed) {
         0 => PackMode::Off,
         1 => PackMode::Lanes,
         2 => PackMode::Avx2,
-        _ => {
-            let m = match std::env::var("UWARM_SIMD").as_deref() {
-                Ok("off") => PackMode::Off,
-                Ok("lanes") => PackMode::Lanes,
-                _ if avx2_available() => PackMode::Avx2,
-                _ => PackMode::Lanes,
-            };
-            PACK_MODE.store(m as u8, Ordering::Relaxed);
-            m
-        }
+        _ => first_pack_mode(),
     }
+}
+
+#[cold]
+#[inline(never)]
+fn first_pack_mode() -> PackMode {
+    let m = match std::env::var("UWARM_SIMD").as_deref() {
+        Ok("off") => PackMode::Off,
+        Ok("lanes") => PackMode::Lanes,
+        _ if avx2_available() => PackMode::Avx2,
+        _ => PackMode::Lanes,
+    };
+    PACK_MODE.store(m as u8, Ordering::Relaxed);
+    m
 }
 
 /// Set the pack mode for the process (`Avx2` falls back to `Lanes` without AVX2); returns the

@@ -13,11 +13,21 @@ use rayon::prelude::*;
 use uwarm_core::kernel::Workspace;
 use uwarm_core::pack::{self, Query, Strided};
 use uwarm_core::scalar::{F64x4, LANES};
-use uwarm_core::sim::{pack_mode, PackMode};
+use uwarm_core::sim::{pack_mode, with_pack_workspace, PackMode};
 use uwarm_core::{Data, Error, Model};
 
 /// Rows per rayon task: big enough that scheduling is negligible next to the dynamics.
 const CHUNK: usize = 64;
+
+/// The most values a row can have: the breakdown's six effects, or a mass matrix.
+const MAX_WIDTH: usize = {
+    let (six, square) = (6 * uwarm_core::model::MAX_DOF, uwarm_core::model::MAX_DOF * uwarm_core::model::MAX_DOF);
+    if six > square {
+        six
+    } else {
+        square
+    }
+};
 
 /// Evaluate `query` for `rows` rows without the GIL, [`LANES`] rows at a time as one pack of
 /// SIMD lanes ([`uwarm_core::pack::eval`], docs/model.md §7), or row by row by
@@ -26,9 +36,9 @@ const CHUNK: usize = 64;
 /// included). `args` are the (q, q̇, q̈ or τ) of every row ([`crate::convert::Rows::strided`]),
 /// dof entries a row.
 ///
-/// The arguments' entries are checked as they are read (each pack's rows, a few vector
-/// instructions, while they are in the cache for the pack; docs/performance.md, 24 Dec, sixth
-/// session). If any row fails, every argument is checked in full, in order, before the failure
+/// The arguments' entries are checked as they are read: a pack's on its lanes once gathered
+/// ([`pack::Found`], a few vector instructions), a row computed alone before it is computed
+/// (docs/performance.md, 24 Dec, sixth session). If any row fails, every argument is checked in full, in order, before the failure
 /// is reported: a non-finite entry is named (`q[3]`, as [`crate::convert::check_rows`] names
 /// it) in preference to an error of the computation, whichever row it is in. `names` are the
 /// arguments' names.
@@ -70,36 +80,54 @@ where
     }
     let packs = pack_mode() != PackMode::Off;
     // One task's rows: CHUNK rows of each part, `dest[p]` in output p.
-    let task = |(data, ws, buf): &mut (Option<Data>, Workspace<F64x4>, Vec<f64>), c: usize, dest: &mut [&mut [std::mem::MaybeUninit<f64>]]| -> uwarm_core::Result<()> {
+    let task = |ws: &mut Workspace<F64x4>, c: usize, dest: &mut [&mut [std::mem::MaybeUninit<f64>]]| -> uwarm_core::Result<()> {
+        // A buffer for the rows of a pack that are not written in place (on the stack, not
+        // initialised: a Vec a task cost the breakdown 5 %; docs/performance.md, 24 Dec, sixth
+        // session).
+        let (mut data, mut buf) = (None::<Data>, [std::mem::MaybeUninit::<f64>::uninit(); LANES * MAX_WIDTH]);
         let r_end = ((c + 1) * CHUNK).min(rows);
         for r0 in (c * CHUNK..r_end).step_by(LANES) {
             let k = (r_end - r0).min(LANES);
             let at = (r0 - c * CHUNK) * part;
-            if let Some(e) = non_finite(&args, names, r0, k, n) {
-                // Reported after every argument is checked in full, in order (below).
-                return Err(e);
+            // A non-finite argument is reported after every argument is checked in full, in
+            // order (below); the pack's own check is on its gathered lanes.
+            let inputs = |found: pack::Found| match found.inputs_finite {
+                true => Ok(()),
+                false => Err(non_finite(&args, names, r0, k, n)),
+            };
+            if packs && k > 1 && parts == 1 {
+                // One output: the pack is written straight into its rows.
+                let to = &mut dest[0][at..at + k * width];
+                let found = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
+                inputs(found)?;
+                // SAFETY: eval_strided_uninit wrote all k × width entries of `to`.
+                let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
+                check_pack(found, written, width, r0, what)?;
+                continue;
             }
-            let tmp = &mut buf[..k * width];
-            if packs && k > 1 {
-                if parts == 1 {
-                    // One output: the pack is written straight into its rows.
-                    let to = &mut dest[0][at..at + k * width];
-                    let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
-                    // SAFETY: eval_strided_uninit wrote all k × width entries of `to`.
-                    let written = unsafe { &*(to as *const [std::mem::MaybeUninit<f64>] as *const [f64]) };
-                    check_pack(failed, written, width, r0, what)?;
-                    continue;
-                }
-                // SAFETY: MaybeUninit<f64> has f64's layout, and eval_strided_uninit
-                // only writes finished f64s.
-                let to = unsafe { &mut *(&mut tmp[..] as *mut [f64] as *mut [std::mem::MaybeUninit<f64>]) };
-                let failed = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
-                check_pack(failed, tmp, width, r0, what)?;
+            let to = &mut buf[..k * width];
+            let tmp: &mut [f64] = if packs && k > 1 {
+                let found = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
+                inputs(found)?;
+                // SAFETY: eval_strided_uninit wrote all k × width entries of `to`.
+                let tmp = unsafe { &mut *(to as *mut [std::mem::MaybeUninit<f64>] as *mut [f64]) };
+                check_pack(found, tmp, width, r0, what)?;
+                tmp
             } else {
+                // A row computed alone: its arguments checked first.
+                if !args.iter().all(|a| crate::convert::all_finite(entries(a, r0, k, n))) {
+                    return Err(non_finite(&args, names, r0, k, n));
+                }
                 // The row-by-row workspace only where a row is computed alone.
                 let data = data.get_or_insert_with(|| Data::new(model));
+                for x in to.iter_mut() {
+                    x.write(0.0);
+                }
+                // SAFETY: every entry of `to` was just written.
+                let tmp = unsafe { &mut *(to as *mut [std::mem::MaybeUninit<f64>] as *mut [f64]) };
                 rows_one_by_one(&f, model, data, what, r0, tmp, width)?;
-            }
+                tmp
+            };
             // Row l's part p goes to output p's row r0 + l: in one piece if one part.
             if let [d] = &mut dest[..] {
                 d[at..at + tmp.len()].write_copy_of_slice(tmp);
@@ -113,15 +141,15 @@ where
         }
         Ok(())
     };
-    // Each rayon split's scratch: the pack workspace, and a row workspace only if a row is
-    // computed alone. With one output its chunks are the tasks. Before, every call built a list
-    // of each task's chunks (a Vec per task) and every split a row workspace: without them a
-    // batched inverse dynamics on two threads took 119–120 ns a row against 129–131
-    // (docs/performance.md, 24 Dec, fifth session).
-    let init = || (None, Workspace::<F64x4>::new(model), vec![0.0; LANES * width]);
+    // Each task's scratch: its thread's pack workspace (kept from call to call,
+    // [`uwarm_core::sim::with_pack_workspace`]), and a row workspace only if a row is computed
+    // alone. With one output its chunks are the tasks. Before, every call built a list of each
+    // task's chunks (a Vec per task) and every split a row workspace: without them a batched
+    // inverse dynamics on two threads took 119–120 ns a row against 129–131 (docs/performance.md,
+    // 24 Dec, fifth session); every split also built a pack workspace (1 % of the call; sixth).
     let res: Vec<uwarm_core::Result<()>> = if parts == 1 {
         let out = &mut outs[0].spare_capacity_mut()[..len];
-        py.detach(|| out.par_chunks_mut(CHUNK * part).enumerate().map_init(init, |s, (c, d)| task(s, c, &mut [d])).collect())
+        py.detach(|| out.par_chunks_mut(CHUNK * part).enumerate().map(|(c, d)| with_pack_workspace(model, |ws| task(ws, c, &mut [d]))).collect())
     } else {
         // Each task's rows in every output: CHUNK rows of each part.
         let mut tasks: Vec<Vec<&mut [std::mem::MaybeUninit<f64>]>> = (0..rows.div_ceil(CHUNK)).map(|_| Vec::with_capacity(parts)).collect();
@@ -130,7 +158,7 @@ where
                 t.push(c);
             }
         }
-        py.detach(|| tasks.into_par_iter().enumerate().map_init(init, |s, (c, mut d)| task(s, c, &mut d)).collect())
+        py.detach(|| tasks.into_par_iter().enumerate().map(|(c, mut d)| with_pack_workspace(model, |ws| task(ws, c, &mut d))).collect())
     };
     if let Some(e) = res.into_iter().find_map(|r| r.err()) {
         // The first non-finite entry of the arguments, in order, else the first row's failure.
@@ -150,26 +178,31 @@ where
     Ok(outs)
 }
 
+/// The entries of rows `r0..r0 + k` of `a` (dof `n`).
+fn entries<'a>(a: &Strided<'a>, r0: usize, k: usize, n: usize) -> &'a [f64] {
+    &a.data[r0 * a.stride..(r0 + k - 1) * a.stride + n]
+}
+
 /// The first non-finite entry of rows `r0..r0 + k` of `args`, named as
-/// [`crate::convert::check_rows`] names it. Checked at once per argument (vector instructions),
-/// entry by entry only to name it.
-fn non_finite(args: &[Strided<'_>; 3], names: [&str; 3], r0: usize, k: usize, n: usize) -> Option<Error> {
+/// [`crate::convert::check_rows`] names it (or the rows, if another thread has made them
+/// finite since they were read).
+fn non_finite(args: &[Strided<'_>; 3], names: [&str; 3], r0: usize, k: usize, n: usize) -> Error {
     for (a, name) in args.iter().zip(names) {
-        let s = &a.data[r0 * a.stride..(r0 + k - 1) * a.stride + n];
-        if !crate::convert::all_finite(s) {
-            let i = s.iter().position(|v| !v.is_finite())?;
+        let s = entries(a, r0, k, n);
+        if let Some(i) = s.iter().position(|v| !v.is_finite()) {
             let label = if a.stride > 0 { format!("{name}[{}]", r0 + i / n.max(1)) } else { name.to_string() };
-            return Some(Error::NonFinite { name: label, index: i % n.max(1), value: s[i] });
+            return Error::NonFinite { name: label, index: i % n.max(1), value: s[i] };
         }
     }
-    None
+    Error::InvalidParameter { name: format!("rows {r0} to {} of {}", r0 + k - 1, names.join(", ")), value: "not finite when read".into(), expected: "finite numbers, not written while the call runs".into() }
 }
 
 /// The first failing row of a pack whose rows start at `r0` (`width` values each in `out`): its
-/// mass matrix not positive definite, or a value not finite. The pack's values are checked at
-/// once (vector instructions); row by row only to name the first bad one.
-fn check_pack(failed: [bool; LANES], out: &[f64], width: usize, r0: usize, what: &str) -> uwarm_core::Result<()> {
-    if !failed.iter().any(|&f| f) && crate::convert::all_finite(out) {
+/// mass matrix not positive definite, or a value not finite. The pack's values were checked on
+/// its lanes ([`pack::Found`]); row by row only to name the first bad one.
+fn check_pack(found: pack::Found, out: &[f64], width: usize, r0: usize, what: &str) -> uwarm_core::Result<()> {
+    let failed = found.singular;
+    if !failed.iter().any(|&f| f) && found.outputs_finite {
         return Ok(());
     }
     for (l, o) in out.chunks(width).enumerate() {
