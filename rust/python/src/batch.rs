@@ -38,10 +38,10 @@ const MAX_WIDTH: usize = {
 ///
 /// The arguments' entries are checked as they are read: a pack's on its lanes once gathered
 /// ([`pack::Found`], a few vector instructions), a row computed alone before it is computed
-/// (docs/performance.md, 24 Dec, sixth session). If any row fails, every argument is checked in full, in order, before the failure
-/// is reported: a non-finite entry is named (`q[3]`, as [`crate::convert::check_rows`] names
-/// it) in preference to an error of the computation, whichever row it is in. `names` are the
-/// arguments' names.
+/// (docs/performance.md, 24 Dec, sixth session). If any row fails, every argument is checked
+/// in full, in order, before the failure is reported: a non-finite entry is named (`q[3]`, as
+/// [`crate::convert::check_rows`] names it) in preference to an error of the computation,
+/// whichever row it is in. `names` are the arguments' names.
 ///
 /// A row's `query.width(dof)` values are `parts` equal parts, and each part goes to an array of
 /// its own (rows × width / parts): one for every query but the breakdown, whose six effects are
@@ -71,9 +71,10 @@ where
     let len = rows * part;
     // Written once per entry without zeroing first: with one output each pack is computed
     // straight into its rows ([`pack::eval_strided_uninit`]); the breakdown's packs (and single
-    // rows) go to a buffer of the task's own and are copied into their places. Zeroing the output first was
-    // a serial pass (with it, a 10⁴-row mass matrix took 153 ns per row, without it 126;
-    // docs/performance.md, 22 Dec, evening); the copy was 3 % of a batched inverse dynamics (24 Dec).
+    // rows) go to a buffer of the task's own and are copied into their places. Zeroing the
+    // output first was a serial pass (with it, a 10⁴-row mass matrix took 153 ns per row,
+    // without it 126; docs/performance.md, 22 Dec, evening); the copy was 3 % of a batched
+    // inverse dynamics (24 Dec).
     let mut outs: Vec<Vec<f64>> = (0..parts).map(|_| Vec::with_capacity(len)).collect();
     if len == 0 {
         return Ok(outs);
