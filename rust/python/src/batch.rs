@@ -94,7 +94,7 @@ where
             // order (below); the pack's own check is on its gathered lanes.
             let inputs = |found: pack::Found| match found.inputs_finite {
                 true => Ok(()),
-                false => Err(non_finite(&args, names, r0, k, n)),
+                false => Err(non_finite(names, r0, k)),
             };
             if packs && k > 1 && parts == 1 {
                 // One output: the pack is written straight into its rows.
@@ -117,7 +117,7 @@ where
             } else {
                 // A row computed alone: its arguments checked first.
                 if !args.iter().all(|a| crate::convert::all_finite(entries(a, r0, k, n))) {
-                    return Err(non_finite(&args, names, r0, k, n));
+                    return Err(non_finite(names, r0, k));
                 }
                 // The row-by-row workspace only where a row is computed alone.
                 let data = data.get_or_insert_with(|| Data::new(model));
@@ -184,17 +184,10 @@ fn entries<'a>(a: &Strided<'a>, r0: usize, k: usize, n: usize) -> &'a [f64] {
     &a.data[r0 * a.stride..(r0 + k - 1) * a.stride + n]
 }
 
-/// The first non-finite entry of rows `r0..r0 + k` of `args`, named as
-/// [`crate::convert::check_rows`] names it (or the rows, if another thread has made them
-/// finite since they were read).
-fn non_finite(args: &[Strided<'_>; 3], names: [&str; 3], r0: usize, k: usize, n: usize) -> Error {
-    for (a, name) in args.iter().zip(names) {
-        let s = entries(a, r0, k, n);
-        if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-            let label = if a.stride > 0 { format!("{name}[{}]", r0 + i / n.max(1)) } else { name.to_string() };
-            return Error::NonFinite { name: label, index: i % n.max(1), value: s[i] };
-        }
-    }
+/// Rows `r0..r0 + k` found not finite. Only a placeholder: [`run_packed`] checks every argument
+/// in full before it reports a failure, and names the entry; this is reported only if another
+/// thread has made the rows finite since they were read.
+fn non_finite(names: [&str; 3], r0: usize, k: usize) -> Error {
     Error::InvalidParameter { name: format!("rows {r0} to {} of {}", r0 + k - 1, names.join(", ")), value: "not finite when read".into(), expected: "finite numbers, not written while the call runs".into() }
 }
 

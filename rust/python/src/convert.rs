@@ -353,7 +353,8 @@ pub fn vec_2d<'py>(py: Python<'py>, v: Vec<f64>, r: usize, c: usize) -> PyResult
     PyArray1::from_vec(py, v).reshape([r, c])
 }
 
-/// Joint vectors, one (shape (n,)) or a batch (shape (rows, n)), finite, row-major.
+/// Joint vectors, one (shape (n,)) or a batch (shape (rows, n)), row-major: finite if copied,
+/// checked as they are read if read in place ([`rows`]).
 pub struct Rows<'a> {
     /// The entries.
     data: RowData<'a>,
