@@ -14,10 +14,11 @@ def paper():
     return ua.ArmModel.paper()
 
 
-@pytest.fixture(params=["off", "lanes", "avx2"])
+@pytest.fixture(params=["off", "lanes", "avx2", "avx512"])
 def simd(request):
     """Each SIMD mode of the batched paths in turn (docs/model.md §7, packs of lanes): the
-    results must be the same bits in all three ("avx2" falls back to "lanes" without AVX2)."""
+    results must be the same bits in all four ("avx2" falls back to "lanes" without AVX2,
+    "avx512" to "avx2" without AVX-512F)."""
     before = ua.simd_mode()
     yield ua.simd_mode(request.param)
     ua.simd_mode(before)

@@ -100,7 +100,7 @@ def test_batched_equals_single_envs_bit_for_bit(threads, scenario, simd):
 
 def test_simd_mode_is_checked_and_reported():
     before = underwater_arm.simd_mode()
-    assert before in ("off", "lanes", "avx2")
+    assert before in ("off", "lanes", "avx2", "avx512")
     with pytest.raises(errors.InvalidParameterError, match="mode"):
         underwater_arm.simd_mode("fast")
     with pytest.raises(errors.InputTypeError, match="mode"):
@@ -108,6 +108,9 @@ def test_simd_mode_is_checked_and_reported():
     assert underwater_arm.simd_mode() == before
     assert underwater_arm.simd_mode("off") == "off"
     assert underwater_arm.simd_mode("lanes") == "lanes"
+    # The wider modes fall back where the CPU lacks them, and report what is in force.
+    assert underwater_arm.simd_mode("avx2") in ("avx2", "lanes")
+    assert underwater_arm.simd_mode("avx512") in ("avx512", "avx2", "lanes")
     underwater_arm.simd_mode(before)
 
 

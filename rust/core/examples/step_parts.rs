@@ -197,6 +197,50 @@ fn time_packs(model: &Model) {
     }
 }
 
+/// Eight rows as one pack of eight (AVX-512, [`F64x8`]) against two packs of four (AVX2), per query:
+/// `-- wide [id|mm|fd|bd]` (all four without an argument).
+fn time_wide(model: &Model) {
+    use std::mem::MaybeUninit;
+    use uwarm_core::pack::{self, Query, Strided};
+    use uwarm_core::scalar::{F64x4, F64x8};
+    use uwarm_core::sim::{set_pack_mode, PackMode};
+    let mut x = 12345u64;
+    let mut u = |lo: f64, hi: f64| {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((x >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let q: Vec<f64> = (0..48).map(|_| u(-1.5, 1.5)).collect();
+    let v: Vec<f64> = (0..48).map(|_| u(-1.0, 1.0)).collect();
+    let a: Vec<f64> = (0..48).map(|_| u(-2.0, 2.0)).collect();
+    let args = [Strided { data: &q, stride: 6 }, Strided { data: &v, stride: 6 }, Strided { data: &a, stride: 6 }];
+    let n = std::env::var("STEP_PARTS_ITERS").ok().and_then(|k| k.parse().ok()).unwrap_or(100_000);
+    let only = std::env::args().nth(2);
+    let (mut w4, mut w8) = (Workspace::<F64x4>::new(model), Workspace::<F64x8>::new(model));
+    for (name, query) in [("id", Query::InverseDynamics), ("mm", Query::MassMatrix), ("fd", Query::ForwardDynamics), ("bd", Query::Breakdown)] {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
+        let mut out = vec![MaybeUninit::<f64>::uninit(); 8 * query.width(6)];
+        let w = 4 * query.width(6);
+        set_pack_mode(PackMode::Avx2);
+        time(&format!("{name}: 8 rows, 2 packs of 4 (avx2)"), n, || {
+            let (lo, hi) = out.split_at_mut(w);
+            black_box(pack::eval_strided_uninit(model, &mut w4, query, black_box(args), 0, 4, 25.0, lo));
+            black_box(pack::eval_strided_uninit(model, &mut w4, query, black_box(args), 4, 4, 25.0, hi));
+        });
+        let four: Vec<u64> = out.iter().map(|x| unsafe { x.assume_init() }.to_bits()).collect();
+        if set_pack_mode(PackMode::Avx512) != PackMode::Avx512 {
+            println!("no AVX-512 on this CPU");
+            return;
+        }
+        time(&format!("{name}: 8 rows, 1 pack of 8 (avx512)"), n, || {
+            black_box(pack::eval_strided_uninit_wide(model, &mut w8, query, black_box(args), 0, 8, 25.0, &mut out));
+        });
+        let eight: Vec<u64> = out.iter().map(|x| unsafe { x.assume_init() }.to_bits()).collect();
+        assert_eq!(four, eight, "{name}: the pack of eight differs from the packs of four");
+    }
+}
+
 fn main() {
     let model = Arc::new(paper_model());
     let tr = FourierTrajectory::paper_tracking();
@@ -210,6 +254,10 @@ fn main() {
     let n = std::env::var("STEP_PARTS_ITERS").ok().and_then(|k| k.parse().ok()).unwrap_or(200_000);
     if std::env::args().nth(1).as_deref() == Some("pack") {
         time_packs(&model);
+        return;
+    }
+    if std::env::args().nth(1).as_deref() == Some("wide") {
+        time_wide(&model);
         return;
     }
     if std::env::args().nth(1).as_deref() == Some("sim") {

@@ -648,8 +648,8 @@ fn transport<T: Lane>(sh: Shift, p: &Vector3<f64>, v: &Vector3<T>, w: &Vector3<T
         Shift::Axis(_, s) => transport_axis::<T, 2>(s, v, w, a, al),
         Shift::General => {
             let p = c3::<T>(p);
-            let wp = w.cross(&p);
-            (v + wp, a + al.cross(&p) + w.cross(&wp))
+            let wp = w.cx(&p);
+            (v + wp, a + al.cx(&p) + w.cx(&wp))
         }
     }
 }
@@ -681,7 +681,7 @@ fn add_p_cross<T: Lane>(sh: Shift, p: &Vector3<f64>, base: Vector3<T>, x: &Vecto
         Shift::Axis(0, s) => add_axis_cross::<T, 0>(s, base, x),
         Shift::Axis(1, s) => add_axis_cross::<T, 1>(s, base, x),
         Shift::Axis(_, s) => add_axis_cross::<T, 2>(s, base, x),
-        Shift::General => base + c3::<T>(p).cross(x),
+        Shift::General => base + c3::<T>(p).cx(x),
     }
 }
 
@@ -761,7 +761,32 @@ fn rot_tr_mv<T: Lane>(sp: Option<u8>, r: &Matrix3<T>, x: &Vector3<T>) -> Vector3
         Some(0) => rot_tr_mv_z::<T, 0>(r, x),
         Some(1) => rot_tr_mv_z::<T, 1>(r, x),
         Some(2) => rot_tr_mv_z::<T, 2>(r, x),
-        _ => r.tr_mul(x),
+        _ => tr_mv(r, x),
+    }
+}
+
+/// Rᵀ x with the operations of nalgebra's `tr_mul` for 3 × 3 (each entry a column's dot
+/// product, (a₀b₀ + a₁b₁) + a₂b₂): the same bits, always inlined (left as a call for packs of
+/// eight: docs/performance.md, 25 Dec, second session).
+#[inline(always)]
+fn tr_mv<T: Lane>(r: &Matrix3<T>, x: &Vector3<T>) -> Vector3<T> {
+    let d = |j: usize| r[(0, j)] * x[0] + r[(1, j)] * x[1] + r[(2, j)] * x[2];
+    Vector3::new(d(0), d(1), d(2))
+}
+
+/// a × b with the operations of nalgebra's `cross` for 3-vectors (the same bits), always
+/// inlined: nalgebra's was left as a call for packs of eight, its products calls too
+/// (docs/performance.md, 25 Dec, second session).
+pub(crate) trait Cross<T> {
+    /// a × b.
+    fn cx(&self, b: &Vector3<T>) -> Vector3<T>;
+}
+
+impl<T: Lane> Cross<T> for Vector3<T> {
+    #[inline(always)]
+    fn cx(&self, b: &Vector3<T>) -> Vector3<T> {
+        let (a, b) = (self, b);
+        Vector3::new(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
     }
 }
 
@@ -909,7 +934,7 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool, const SEP: bo
             (w, al)
         } else {
             let wq = axis * v[i];
-            (w_in + wq, rot_tr_mv(sp, r, &al_p) + w_in.cross(&wq) + axis * a[i])
+            (w_in + wq, rot_tr_mv(sp, r, &al_p) + w_in.cx(&wq) + axis * a[i])
         };
         let acc = rot_tr_mv(sp, r, &a_at);
         g_local = rot_tr_mv(sp, r, &g_local);
@@ -928,25 +953,25 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool, const SEP: bo
         // folded in ([`FoldedBody`]).
         let kappa = if fold {
             let (body_m, body_h, body_i, kappa) = pv.folded_body(i);
-            f[RIGID] = acc * body_m + al.cross(&body_h) + w.cross(&w.cross(&body_h));
-            m[RIGID] = mv(&body_i, &al) + w.cross(&mv(&body_i, &w)) + body_h.cross(&acc);
+            f[RIGID] = acc * body_m + al.cx(&body_h) + w.cx(&w.cx(&body_h));
+            m[RIGID] = mv(&body_i, &al) + w.cx(&mv(&body_i, &w)) + body_h.cx(&acc);
             kappa
         } else {
             let io = pv.inertia_origin(i);
-            f[RIGID] = (acc + al.cross(&com) + w.cross(&w.cross(&com))) * mass;
-            m[RIGID] = mv(&io, &al) + w.cross(&mv(&io, &w)) + com.cross(&acc) * mass;
+            f[RIGID] = (acc + al.cx(&com) + w.cx(&w.cx(&com))) * mass;
+            m[RIGID] = mv(&io, &al) + w.cx(&mv(&io, &w)) + com.cx(&acc) * mass;
             T::zero()
         };
         if pass.gravity {
             // Weight m g at the COM, eq. (6) without the base-acceleration trick (docs/model.md §5).
             let weight = g_local * mass;
             f[RIGID] -= weight;
-            m[RIGID] -= com.cross(&weight);
+            m[RIGID] -= com.cx(&weight);
             if eff.buoyancy {
                 // Buoyancy −(ρ_w/ρ_arm) m g at the COM, eq. (19).
                 let lift = -weight * c::<T>(model.water_density / l.density);
                 f[slot(BUOY)] -= lift;
-                m[slot(BUOY)] -= com.cross(&lift);
+                m[slot(BUOY)] -= com.cx(&lift);
             }
         }
         if let Some(cyl) = &l.cylinder {
@@ -964,8 +989,8 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool, const SEP: bo
                 // P v_k = P b + s_k P d, and the moment Σ r_k × f_k = p₀ × Σ f_k + u × Σ s_k f_k.
                 let cax = c3::<T>(&cyl.axis);
                 let p0 = c3::<T>(&cyl.start);
-                let b = if still { vel + w.cross(&p0) } else { vel + w.cross(&p0) - vc };
-                let d = w.cross(&cax);
+                let b = if still { vel + w.cx(&p0) } else { vel + w.cx(&p0) - vc };
+                let d = w.cx(&cax);
                 let (pb, pd) = (b - cax * cax.dot(&b), d - cax * cax.dot(&d));
                 let (mut fsum, mut ssum) = (z3, z3);
                 let strips = &model.axial_strips[i];
@@ -997,7 +1022,7 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool, const SEP: bo
                     }
                 }
                 f[slot(DRAG)] += fsum;
-                m[slot(DRAG)] += p0.cross(&fsum) + cax.cross(&ssum);
+                m[slot(DRAG)] += p0.cx(&fsum) + cax.cx(&ssum);
             }
             if fold {
                 // The rank-one rest of the added mass, −Σκ g gᵀ ([`FoldedBody`]), in the Kirchhoff
@@ -1015,26 +1040,26 @@ fn rnea_variant<T: Lane, V: Varying<T> + ?Sized, const FOLD: bool, const SEP: bo
                     }
                 } else {
                     let (u, gm) = (c3::<T>(&fb.axis), c3::<T>(&fb.axis_moment));
-                    let dv = acc - w.cross(&vel);
+                    let dv = acc - w.cx(&vel);
                     let s_v = u.dot(&vel) + gm.dot(&w);
                     let s_a = u.dot(&dv) + gm.dot(&al);
                     let (ka, kv) = (-(kappa * s_a), -(kappa * s_v));
-                    f[RIGID] += u * ka + w.cross(&u) * kv;
-                    m[RIGID] += gm * ka + (w.cross(&gm) + vel.cross(&u)) * kv;
+                    f[RIGID] += u * ka + w.cx(&u) * kv;
+                    m[RIGID] += gm * ka + (w.cx(&gm) + vel.cx(&u)) * kv;
                 }
             } else if eff.added_mass {
                 // Added mass, Kirchhoff impulse form: Λ ν̇_r + ν_r ×* (Λ ν_r), docs/model.md §6.
                 let lam = pv.added_mass_inertia(i);
                 let vr = vel - vc;
                 let nu = Vector6::new(vr.x, vr.y, vr.z, w.x, w.y, w.z);
-                let dv = acc - w.cross(&vr);
+                let dv = acc - w.cx(&vr);
                 let dnu = Vector6::new(dv.x, dv.y, dv.z, al.x, al.y, al.z);
                 let h = mv(&lam, &nu);
                 let hl = Vector3::new(h[0], h[1], h[2]);
                 let ha = Vector3::new(h[3], h[4], h[5]);
                 let fa = mv(&lam, &dnu);
-                f[slot(ADDED)] += Vector3::new(fa[0], fa[1], fa[2]) + w.cross(&hl);
-                m[slot(ADDED)] += Vector3::new(fa[3], fa[4], fa[5]) + w.cross(&ha) + vr.cross(&hl);
+                f[slot(ADDED)] += Vector3::new(fa[0], fa[1], fa[2]) + w.cx(&hl);
+                m[slot(ADDED)] += Vector3::new(fa[3], fa[4], fa[5]) + w.cx(&ha) + vr.cx(&hl);
             }
         }
         // Only the slots in use (one unless the effects are kept apart), entry by entry: four
@@ -1125,7 +1150,7 @@ fn along<T: Lane>(z: bool, axis: &Vector3<T>, m: &Vector3<T>) -> T {
 /// sums as the full product, bit for bit).
 #[inline(always)]
 fn skew_mul<T: Lane>(p: &Vector3<T>, m: &Matrix3<T>) -> Matrix3<T> {
-    let (a, b, cc) = (p.cross(&m.column(0)), p.cross(&m.column(1)), p.cross(&m.column(2)));
+    let (a, b, cc) = (p.cx(&column(m, 0)), p.cx(&column(m, 1)), p.cx(&column(m, 2)));
     Matrix3::from_columns(&[a, b, cc])
 }
 

@@ -40,6 +40,8 @@ pub mod sim;
 pub mod temperature;
 pub mod trajectory;
 pub mod urdf;
+#[cfg(target_arch = "x86_64")]
+pub mod zmm;
 
 pub use derivatives::{forward_dynamics_derivatives, inverse_dynamics_derivatives, step_derivatives};
 pub use config::{model_from_file, model_from_toml_str, paper_model};

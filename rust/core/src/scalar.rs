@@ -7,7 +7,7 @@
 //! the identity, so the generic code computes exactly the operations of a hand-written f64 one
 //! (bit for bit).
 
-use nalgebra::{Matrix3, Matrix6, RealField, SMatrix, SVector, SimdBool, SimdRealField, Vector3};
+use nalgebra::{Matrix3, Matrix6, RealField, SMatrix, SVector, SimdBool, SimdRealField, SimdValue, Vector3};
 
 /// A real scalar the algorithms run on: `f64` or a dual number (`Copy` so that fixed-size
 /// nalgebra arrays of it are `Copy` too).
@@ -25,6 +25,73 @@ impl<T: SimdRealField + Copy + 'static> Lane for T {}
 /// ([`tanh`]) and powf ([`powf`]) are the same operations for one value and for each lane, so
 /// every lane equals the f64 path bit for bit.
 pub type F64x4 = simba::simd::AutoF64x4;
+
+/// Eight f64 lanes in one AVX-512 register ([`crate::zmm::F64x8`]): the batched analysis's packs
+/// on CPUs with AVX-512F ([`crate::sim::PackMode::Avx512`]). The same operations lane by lane as
+/// [`F64x4`], so the same bits.
+#[cfg(target_arch = "x86_64")]
+pub type F64x8 = crate::zmm::F64x8;
+/// Eight f64 lanes (simba's `AutoSimd<[f64; 8]>`; not used off x86_64, where there is no
+/// [`crate::sim::PackMode::Avx512`]).
+#[cfg(not(target_arch = "x86_64"))]
+pub type F64x8 = simba::simd::AutoF64x8;
+
+/// A pack of `L` f64 lanes that rows are gathered into and results scattered from.
+pub trait Pack<const L: usize>: Lane + SimdValue<Element = f64> {
+    /// The pack of lanes `a`.
+    fn from_lanes(a: [f64; L]) -> Self;
+    /// The lanes.
+    fn to_lanes(self) -> [f64; L];
+    /// A mask's lanes.
+    fn mask_lanes(m: Self::SimdBool) -> [bool; L];
+}
+
+impl Pack<LANES> for F64x4 {
+    #[inline(always)]
+    fn from_lanes(a: [f64; LANES]) -> Self {
+        simba::simd::AutoSimd(a)
+    }
+    #[inline(always)]
+    fn to_lanes(self) -> [f64; LANES] {
+        self.0
+    }
+    #[inline(always)]
+    fn mask_lanes(m: Self::SimdBool) -> [bool; LANES] {
+        m.0
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Pack<WIDE_LANES> for F64x8 {
+    #[inline(always)]
+    fn from_lanes(a: [f64; WIDE_LANES]) -> Self {
+        F64x8::from_array(a)
+    }
+    #[inline(always)]
+    fn to_lanes(self) -> [f64; WIDE_LANES] {
+        self.to_array()
+    }
+    #[inline(always)]
+    fn mask_lanes(m: Self::SimdBool) -> [bool; WIDE_LANES] {
+        std::array::from_fn(|l| m.0 >> l & 1 == 1)
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl Pack<WIDE_LANES> for F64x8 {
+    fn from_lanes(a: [f64; WIDE_LANES]) -> Self {
+        simba::simd::AutoSimd(a)
+    }
+    fn to_lanes(self) -> [f64; WIDE_LANES] {
+        self.0
+    }
+    fn mask_lanes(m: Self::SimdBool) -> [bool; WIDE_LANES] {
+        m.0
+    }
+}
+
+/// Lanes of a wide pack ([`F64x8`]).
+pub const WIDE_LANES: usize = 8;
 
 /// Lanes of a pack.
 pub const LANES: usize = 4;
@@ -67,7 +134,7 @@ pub fn c<T: Lane>(x: f64) -> T {
 #[inline(always)]
 pub fn sin_cos<T: Lane>(x: T) -> (T, T) {
     use std::any::TypeId;
-    if TypeId::of::<T>() == TypeId::of::<f64>() || TypeId::of::<T>() == TypeId::of::<F64x4>() {
+    if TypeId::of::<T>() == TypeId::of::<f64>() || is_pack::<T>() {
         sin_cos_poly(x)
     } else {
         x.simd_sin_cos()
@@ -193,9 +260,15 @@ pub(crate) fn as_f64s<T: 'static>(x: &[T]) -> Option<&[f64]> {
     Some(unsafe { std::slice::from_raw_parts(x.as_ptr() as *const f64, x.len()) })
 }
 
-/// Whether `T` is a pack of lanes ([`F64x4`]): a constant once monomorphised.
+/// Whether `T` is a pack of lanes ([`F64x4`] or [`F64x8`]): a constant once monomorphised.
 #[inline(always)]
 pub(crate) fn is_pack<T: 'static>() -> bool {
+    is_pack4::<T>() || std::any::TypeId::of::<T>() == std::any::TypeId::of::<F64x8>()
+}
+
+/// Whether `T` is [`F64x4`].
+#[inline(always)]
+fn is_pack4<T: 'static>() -> bool {
     std::any::TypeId::of::<T>() == std::any::TypeId::of::<F64x4>()
 }
 
@@ -215,8 +288,13 @@ fn map_bits<T: Lane>(x: T, f: impl Fn(u64) -> u64) -> T {
         let b = |l: usize| f64::from_bits(f(v.0[l].to_bits()));
         let r = F64x4::from([b(0), b(1), b(2), b(3)]);
         unsafe { std::mem::transmute_copy(&r) }
+    } else if TypeId::of::<T>() == TypeId::of::<F64x8>() {
+        // SAFETY: T is F64x8 (checked above).
+        let v = <F64x8 as Pack<WIDE_LANES>>::to_lanes(unsafe { std::mem::transmute_copy(&x) });
+        let r = <F64x8 as Pack<WIDE_LANES>>::from_lanes(v.map(|x| f64::from_bits(f(x.to_bits()))));
+        unsafe { std::mem::transmute_copy(&r) }
     } else {
-        unreachable!("map_bits is only called for f64 and F64x4")
+        unreachable!("map_bits is only called for f64, F64x4 and F64x8")
     }
 }
 
@@ -236,8 +314,14 @@ fn zip_bits<T: Lane>(x: T, y: T, z: T, f: impl Fn(u64, u64, u64) -> u64) -> T {
         let l = |i: usize| f64::from_bits(f(a.0[i].to_bits(), b.0[i].to_bits(), d.0[i].to_bits()));
         let r = F64x4::from([l(0), l(1), l(2), l(3)]);
         unsafe { std::mem::transmute_copy(&r) }
+    } else if TypeId::of::<T>() == TypeId::of::<F64x8>() {
+        // SAFETY: T is F64x8 (checked above).
+        let lanes = |x: &T| <F64x8 as Pack<WIDE_LANES>>::to_lanes(unsafe { std::mem::transmute_copy(x) });
+        let (a, b, d) = (lanes(&x), lanes(&y), lanes(&z));
+        let r = <F64x8 as Pack<WIDE_LANES>>::from_lanes(std::array::from_fn(|i| f64::from_bits(f(a[i].to_bits(), b[i].to_bits(), d[i].to_bits()))));
+        unsafe { std::mem::transmute_copy(&r) }
     } else {
-        unreachable!("zip_bits is only called for f64 and F64x4")
+        unreachable!("zip_bits is only called for f64, F64x4 and F64x8")
     }
 }
 
@@ -281,9 +365,9 @@ const fn splats<const K: usize>(v: [f64; K]) -> [F64x4; K] {
 /// The same value either way, so the same bits.
 #[inline(always)]
 fn konsts<T: Lane, const K: usize>(vals: &'static [f64; K], packs: &'static [F64x4; K]) -> impl Fn(usize) -> T {
-    let p: &[F64x4; K] = if is_pack::<T>() { std::hint::black_box(packs) } else { packs };
+    let p: &[F64x4; K] = if is_pack4::<T>() { std::hint::black_box(packs) } else { packs };
     move |i| {
-        if is_pack::<T>() {
+        if is_pack4::<T>() {
             // SAFETY: T is F64x4 (checked).
             unsafe { std::mem::transmute_copy(&p[i]) }
         } else {
@@ -450,19 +534,32 @@ pub fn block<T: Lane, const R: usize, const C: usize, const RM: usize, const CM:
 /// A 3-vector of f64 constants as `T`.
 #[inline(always)]
 pub fn c3<T: Lane>(v: &Vector3<f64>) -> Vector3<T> {
-    v.map(c)
+    consts_of(v)
 }
 
 /// A 3×3 matrix of f64 constants as `T`.
 #[inline(always)]
 pub fn c33<T: Lane>(m: &Matrix3<f64>) -> Matrix3<T> {
-    m.map(c)
+    consts_of(m)
 }
 
 /// A 6×6 matrix of f64 constants as `T`.
 #[inline(always)]
 pub fn c66<T: Lane>(m: &Matrix6<f64>) -> Matrix6<T> {
-    m.map(c)
+    consts_of(m)
+}
+
+/// Every entry of `m` as `T` ([`c`]), written out as a loop: nalgebra's `map` was left as a call
+/// for packs of eight, its splats then calls too (docs/performance.md, 25 Dec, second session).
+#[inline(always)]
+fn consts_of<T: Lane, const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> SMatrix<T, R, C> {
+    let mut out = zeros::<T, R, C>();
+    for j in 0..C {
+        for i in 0..R {
+            out[(i, j)] = c(m[(i, j)]);
+        }
+    }
+    out
 }
 
 /// Run `$body` with the const `$N` equal to the runtime dof `$n` (1 to [`crate::model::MAX_DOF`]),

@@ -10,7 +10,7 @@ use crate::dynamics::{rnea_pass, Breakdown, Data};
 use crate::error::{check_vec, Error, Result};
 use crate::kernel::{self, LaneModels, Pass, StepOut, Varying, Workspace};
 use crate::model::{Effects, Model, MAX_DOF};
-use crate::scalar::{zeros, F64x4, LANES};
+use crate::scalar::{zeros, F64x4, F64x8, LANES};
 use simba::simd::AutoSimd;
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -422,6 +422,18 @@ pub fn with_pack_workspace<R>(model: &Model, f: impl FnOnce(&mut Workspace<F64x4
     LANE_WS.with_borrow_mut(|ws| f(ws[model.dof() - 1].get_or_insert_with(|| Workspace::new(model))))
 }
 
+thread_local! {
+    /// This thread's workspaces for packs of eight ([`crate::pack::eval_strided_uninit_wide`]),
+    /// one per dof, as [`LANE_WS`].
+    static WIDE_WS: RefCell<[Option<Workspace<F64x8>>; MAX_DOF]> = const { RefCell::new([const { None }; MAX_DOF]) };
+}
+
+/// Run `f` with this thread's workspace for packs of eight lanes for `model`'s dof (made on first
+/// use).
+pub fn with_wide_pack_workspace<R>(model: &Model, f: impl FnOnce(&mut Workspace<F64x8>) -> R) -> R {
+    WIDE_WS.with_borrow_mut(|ws| f(ws[model.dof() - 1].get_or_insert_with(|| Workspace::new(model))))
+}
+
 /// Allocate this thread's pack workspace for `model`'s dof now, so that no later step on this
 /// thread allocates (the batch calls it on each of its threads when it is built).
 pub fn prepare_pack_workspace(model: &Model) {
@@ -488,12 +500,24 @@ pub enum PackMode {
     Lanes = 1,
     /// Packs of lanes in the AVX2 build (x86_64 CPUs with AVX2 only).
     Avx2 = 2,
+    /// As [`PackMode::Avx2`], and the batched analysis in packs of eight lanes in the AVX-512
+    /// build ([`crate::pack::eval_strided_uninit_wide`]; x86_64 CPUs with AVX-512F only).
+    Avx512 = 3,
+}
+
+impl PackMode {
+    /// Whether the packs of four (and the scalar step) run in the AVX2 build.
+    #[inline(always)]
+    pub fn avx2(self) -> bool {
+        matches!(self, PackMode::Avx2 | PackMode::Avx512)
+    }
 }
 
 static PACK_MODE: AtomicU8 = AtomicU8::new(u8::MAX);
 
 /// The mode in force: set by [`set_pack_mode`], else from the environment variable
-/// `UWARM_SIMD` (`off`, `lanes` or `avx2`), else AVX2 where the CPU has it, else lanes.
+/// `UWARM_SIMD` (`off`, `lanes`, `avx2` or `avx512`, each where the CPU has it), else AVX-512
+/// where the CPU has AVX-512F, else AVX2 where it has AVX2, else lanes.
 /// Inlined (it is read twice a pack): the first call's look-up is a function of its own.
 #[inline]
 pub fn pack_mode() -> PackMode {
@@ -501,6 +525,7 @@ pub fn pack_mode() -> PackMode {
         0 => PackMode::Off,
         1 => PackMode::Lanes,
         2 => PackMode::Avx2,
+        3 => PackMode::Avx512,
         _ => first_pack_mode(),
     }
 }
@@ -511,6 +536,8 @@ fn first_pack_mode() -> PackMode {
     let m = match std::env::var("UWARM_SIMD").as_deref() {
         Ok("off") => PackMode::Off,
         Ok("lanes") => PackMode::Lanes,
+        Ok("avx2") if avx2_available() => PackMode::Avx2,
+        _ if avx512_available() => PackMode::Avx512,
         _ if avx2_available() => PackMode::Avx2,
         _ => PackMode::Lanes,
     };
@@ -518,12 +545,28 @@ fn first_pack_mode() -> PackMode {
     m
 }
 
-/// Set the pack mode for the process (`Avx2` falls back to `Lanes` without AVX2); returns the
-/// mode now in force.
+/// Set the pack mode for the process (`Avx512` falls back to `Avx2` without AVX-512F, `Avx2` to
+/// `Lanes` without AVX2); returns the mode now in force.
 pub fn set_pack_mode(mode: PackMode) -> PackMode {
-    let m = if mode == PackMode::Avx2 && !avx2_available() { PackMode::Lanes } else { mode };
+    let m = match mode {
+        PackMode::Avx512 if !avx512_available() => return set_pack_mode(PackMode::Avx2),
+        PackMode::Avx2 if !avx2_available() => PackMode::Lanes,
+        m => m,
+    };
     PACK_MODE.store(m as u8, Ordering::Relaxed);
     m
+}
+
+/// Whether this CPU has AVX-512F (and AVX2): [`PackMode::Avx512`] can be in force.
+pub fn avx512_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f") && avx2_available()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 fn avx2_available() -> bool {
@@ -549,7 +592,7 @@ fn semi_implicit_pack<const N: usize, V: Varying<F64x4>>(
     out: &mut StepOut<F64x4, N>,
 ) -> <F64x4 as nalgebra::SimdValue>::SimdBool {
     #[cfg(target_arch = "x86_64")]
-    if pack_mode() == PackMode::Avx2 {
+    if pack_mode().avx2() {
         // SAFETY: AVX2 is present (checked at run time).
         return unsafe { semi_implicit_avx2::<N, V>(model, ws, q, qd, u, k, out) };
     }
@@ -586,7 +629,7 @@ fn semi_implicit_one<const N: usize>(
     out: &mut StepOut<f64, N>,
 ) -> Result<()> {
     #[cfg(target_arch = "x86_64")]
-    if pack_mode() == PackMode::Avx2 {
+    if pack_mode().avx2() {
         // SAFETY: AVX2 is present (checked at run time).
         let failed = unsafe { semi_implicit_one_avx2::<N>(model, ws, q, qd, u, k, out) };
         return if failed { Err(Error::NotPositiveDefinite { what: "mass matrix".into() }) } else { Ok(()) };

@@ -12,8 +12,8 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 use uwarm_core::kernel::Workspace;
 use uwarm_core::pack::{self, Query, Strided};
-use uwarm_core::scalar::{F64x4, LANES};
-use uwarm_core::sim::{pack_mode, with_pack_workspace, PackMode};
+use uwarm_core::scalar::{F64x4, F64x8, LANES, WIDE_LANES};
+use uwarm_core::sim::{pack_mode, with_pack_workspace, with_wide_pack_workspace, PackMode};
 use uwarm_core::{Data, Error, Model};
 
 /// Rows per rayon task: big enough that scheduling is negligible next to the dynamics.
@@ -79,16 +79,19 @@ where
     if len == 0 {
         return Ok(outs);
     }
-    let packs = pack_mode() != PackMode::Off;
+    let mode = pack_mode();
+    let packs = mode != PackMode::Off;
+    // Packs of eight lanes in the AVX-512 build, else of four.
+    let lanes = if mode == PackMode::Avx512 { WIDE_LANES } else { LANES };
     // One task's rows: CHUNK rows of each part, `dest[p]` in output p.
-    let task = |ws: &mut Workspace<F64x4>, c: usize, dest: &mut [&mut [std::mem::MaybeUninit<f64>]]| -> uwarm_core::Result<()> {
+    let task = |mut ws: PackWorkspace<'_>, c: usize, dest: &mut [&mut [std::mem::MaybeUninit<f64>]]| -> uwarm_core::Result<()> {
         // A buffer for the rows of a pack that are not written in place (on the stack, not
         // initialised: a Vec a task cost the breakdown 5 %; docs/performance.md, 24 Dec, sixth
         // session).
-        let (mut data, mut buf) = (None::<Data>, [std::mem::MaybeUninit::<f64>::uninit(); LANES * MAX_WIDTH]);
+        let (mut data, mut buf) = (None::<Data>, [std::mem::MaybeUninit::<f64>::uninit(); WIDE_LANES * MAX_WIDTH]);
         let r_end = ((c + 1) * CHUNK).min(rows);
-        for r0 in (c * CHUNK..r_end).step_by(LANES) {
-            let k = (r_end - r0).min(LANES);
+        for r0 in (c * CHUNK..r_end).step_by(lanes) {
+            let k = (r_end - r0).min(lanes);
             let at = (r0 - c * CHUNK) * part;
             // A non-finite argument is reported after every argument is checked in full, in
             // order (below); the pack's own check is on its gathered lanes.
@@ -100,7 +103,10 @@ where
                 // With one output the pack is written straight into its rows, else into `buf`.
                 let direct = parts == 1;
                 let to = if direct { &mut dest[0][at..at + k * width] } else { &mut buf[..k * width] };
-                let found = pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to);
+                let found = match ws {
+                    PackWorkspace::Four(ref mut ws) => pack::eval_strided_uninit(model, ws, query, args, r0, k, temperature, to),
+                    PackWorkspace::Eight(ref mut ws) => pack::eval_strided_uninit_wide(model, ws, query, args, r0, k, temperature, to),
+                };
                 inputs(found)?;
                 // SAFETY: eval_strided_uninit wrote all k × width entries of `to`.
                 check_pack(found, unsafe { to.assume_init_ref() }, width, r0, what)?;
@@ -145,7 +151,7 @@ where
     // 24 Dec, fifth session); every split also built a pack workspace (1 % of the call; sixth).
     let res: Vec<uwarm_core::Result<()>> = if parts == 1 {
         let out = &mut outs[0].spare_capacity_mut()[..len];
-        py.detach(|| out.par_chunks_mut(CHUNK * part).enumerate().map(|(c, d)| with_pack_workspace(model, |ws| task(ws, c, &mut [d]))).collect())
+        py.detach(|| out.par_chunks_mut(CHUNK * part).enumerate().map(|(c, d)| with_workspace(model, lanes, |ws| task(ws, c, &mut [d]))).collect())
     } else {
         // Each task's rows in every output: CHUNK rows of each part.
         let mut tasks: Vec<Vec<&mut [std::mem::MaybeUninit<f64>]>> = (0..rows.div_ceil(CHUNK)).map(|_| Vec::with_capacity(parts)).collect();
@@ -154,7 +160,7 @@ where
                 t.push(c);
             }
         }
-        py.detach(|| tasks.into_par_iter().enumerate().map(|(c, mut d)| with_pack_workspace(model, |ws| task(ws, c, &mut d))).collect())
+        py.detach(|| tasks.into_par_iter().enumerate().map(|(c, mut d)| with_workspace(model, lanes, |ws| task(ws, c, &mut d))).collect())
     };
     if let Some(e) = res.into_iter().find_map(|r| r.err()) {
         // The first non-finite entry of the arguments, in order, else the first row's failure.
@@ -172,6 +178,21 @@ where
         unsafe { o.set_len(len) };
     }
     Ok(outs)
+}
+
+/// A task's pack workspace: for packs of four or of eight lanes.
+enum PackWorkspace<'a> {
+    Four(&'a mut Workspace<F64x4>),
+    Eight(&'a mut Workspace<F64x8>),
+}
+
+/// Run `f` with this thread's pack workspace for packs of `lanes` lanes (kept from call to call).
+fn with_workspace<R>(model: &Model, lanes: usize, f: impl FnOnce(PackWorkspace<'_>) -> R) -> R {
+    if lanes == WIDE_LANES {
+        with_wide_pack_workspace(model, |ws| f(PackWorkspace::Eight(ws)))
+    } else {
+        with_pack_workspace(model, |ws| f(PackWorkspace::Four(ws)))
+    }
 }
 
 /// The entries of rows `r0..r0 + k` of `a` (dof `n`).

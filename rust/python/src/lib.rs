@@ -963,11 +963,14 @@ impl Simulator {
     }
 }
 
-/// How batches step their environments (docs/model.md §7, packs of lanes): "avx2" (packs of
-/// four lanes in the AVX2 build; the default where the CPU has AVX2), "lanes" (packs in the
-/// baseline build) or "off" (one environment at a time). Results are the same bits in every
-/// mode; only the speed differs. Without `mode`, returns the mode in force; with it, sets it
-/// for the process ("avx2" falls back to "lanes" without AVX2) and returns the mode now in force.
+/// How batches step their environments and evaluate the batched analysis (docs/model.md §7,
+/// packs of lanes): "avx512" (as "avx2", and the batched analysis in packs of eight lanes in
+/// the AVX-512 build; the default where the CPU has AVX-512F), "avx2" (packs of four lanes in
+/// the AVX2 build; the default where the CPU has AVX2 only), "lanes" (packs of four in the
+/// baseline build) or "off" (one row or environment at a time). Results are the same bits in
+/// every mode; only the speed differs. Without `mode`, returns the mode in force; with it, sets
+/// it for the process ("avx512" falls back to "avx2" without AVX-512F, "avx2" to "lanes"
+/// without AVX2) and returns the mode now in force.
 /// The environment variable `UWARM_SIMD` sets the starting mode.
 #[pyfunction]
 #[pyo3(signature = (mode=None))]
@@ -978,12 +981,14 @@ fn simd_mode(mode: Option<Text>) -> PyResult<&'static str> {
         Some("off") => set_pack_mode(PackMode::Off),
         Some("lanes") => set_pack_mode(PackMode::Lanes),
         Some("avx2") => set_pack_mode(PackMode::Avx2),
-        Some(other) => return Err(invalid("mode", format!("{other:?}"), "\"avx2\", \"lanes\" or \"off\"")),
+        Some("avx512") => set_pack_mode(PackMode::Avx512),
+        Some(other) => return Err(invalid("mode", format!("{other:?}"), "\"avx512\", \"avx2\", \"lanes\" or \"off\"")),
     };
     Ok(match m {
         PackMode::Off => "off",
         PackMode::Lanes => "lanes",
         PackMode::Avx2 => "avx2",
+        PackMode::Avx512 => "avx512",
     })
 }
 
