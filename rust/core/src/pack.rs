@@ -1,8 +1,9 @@
 //! The analysis functions of [`crate::dynamics`] on packs of [`LANES`] rows (docs/model.md §7,
 //! packs of lanes): inverse dynamics (whole or split by effect), the mass matrix and forward
-//! dynamics of up to four states at once, each row equal bit for bit to the f64 function on
-//! that row (the same generic kernel, lane by lane). In [`PackMode::Avx2`] they run in the AVX2
-//! build. Rows are validated by the caller (finite, length dof; the temperature finite).
+//! dynamics of up to four states at once, or eight on CPUs with AVX-512F
+//! ([`eval_strided_uninit_wide`]), each row equal bit for bit to the f64 function on that row
+//! (the same generic kernel, lane by lane). In [`PackMode::Avx2`] the packs of four run in the
+//! AVX2 build. Rows are validated by the caller (finite, length dof; the temperature finite).
 
 use crate::kernel::{self, Pass, Workspace};
 use crate::model::Model;
@@ -167,7 +168,7 @@ fn eval_with(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<
             // SAFETY: PackMode::Avx2 is only in force on CPUs with AVX2.
             return unsafe { eval_n_avx2::<N>(model, ws, query, rows, temperature, out) };
         }
-        eval_n::<F64x4, LANES, N>(model, ws, query, rows, temperature, out, Build::Base)
+        eval_n::<F64x4, Four, LANES, N>(model, ws, query, rows, temperature, out, Build::Base)
     })
 }
 
@@ -188,18 +189,19 @@ enum Build {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn eval_n_avx2<const N: usize>(model: &Model, ws: &mut Workspace<F64x4>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> Found {
-    eval_n::<F64x4, LANES, N>(model, ws, query, rows, temperature, out, Build::Avx2)
+    eval_n::<F64x4, Four, LANES, N>(model, ws, query, rows, temperature, out, Build::Avx2)
 }
 
-/// [`eval_n`] for packs of eight in the AVX-512 build, as [`eval_n_avx2`].
+/// [`eval_n`] for packs of eight in the AVX-512 build, as [`eval_n_avx2`] (AVX-512F alone: every
+/// instruction of [`F64x8`] is one of it).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl")]
+#[target_feature(enable = "avx512f")]
 unsafe fn eval_n_avx512<const N: usize>(model: &Model, ws: &mut Workspace<F64x8>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>]) -> Found {
-    eval_n::<F64x8, WIDE_LANES, N>(model, ws, query, rows, temperature, out, Build::Avx512)
+    eval_n::<F64x8, Eight, WIDE_LANES, N>(model, ws, query, rows, temperature, out, Build::Avx512)
 }
 
 #[inline(always)]
-fn eval_n<P: Pack<L>, const L: usize, const N: usize>(model: &Model, ws: &mut Workspace<P>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>], build: Build) -> Found {
+fn eval_n<P: Pack<L>, B: Passes<P>, const L: usize, const N: usize>(model: &Model, ws: &mut Workspace<P>, query: Query, rows: Rows<'_, '_>, temperature: f64, out: &mut [MaybeUninit<f64>], build: Build) -> Found {
     // Written out as loops: `std::array::from_fn` gathers were left as calls (measured: 8 % of
     // an inverse-dynamics pack), and so were the row closure and an array `map` unless always
     // inlined. Each row is sliced to N once, so the loads need no bounds checks. Each joint's
@@ -254,7 +256,7 @@ fn eval_n<P: Pack<L>, const L: usize, const N: usize>(model: &Model, ws: &mut Wo
         Query::InverseDynamics => {
             let mut tau = [zero; N];
             let pass = Pass { effects: model.effects, gravity: true, separate: false };
-            rnea(build, model, ws, &q, &v, &a, t, pass, &mut tau, None);
+            B::rnea(build, model, ws, &q, &v, &a, t, pass, &mut tau, None);
             bad_outputs = bad(&tau[..]);
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 let o = &mut o[..N];
@@ -267,7 +269,7 @@ fn eval_n<P: Pack<L>, const L: usize, const N: usize>(model: &Model, ws: &mut Wo
             let mut tau = [zero; N];
             let mut parts = [[zero; 6]; N];
             let pass = Pass { effects: model.effects, gravity: true, separate: true };
-            rnea(build, model, ws, &q, &v, &a, t, pass, &mut tau, Some(&mut parts[..]));
+            B::rnea(build, model, ws, &q, &v, &a, t, pass, &mut tau, Some(&mut parts[..]));
             bad_outputs = bad(parts.as_flattened());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 let o = &mut o[..6 * N];
@@ -282,7 +284,7 @@ fn eval_n<P: Pack<L>, const L: usize, const N: usize>(model: &Model, ws: &mut Wo
         }
         Query::MassMatrix => {
             let mut m = zeros::<P, N, N>();
-            crba(build, model, ws, &q, m.as_mut_slice());
+            B::crba(build, model, ws, &q, m.as_mut_slice());
             bad_outputs = bad(m.as_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 let o = &mut o[..N * N];
@@ -299,11 +301,11 @@ fn eval_n<P: Pack<L>, const L: usize, const N: usize>(model: &Model, ws: &mut Wo
             let no_acc = [zero; N];
             let mut nle = [zero; N];
             let pass = Pass { effects: model.effects, gravity: true, separate: false };
-            rnea(build, model, ws, &q, &v, &no_acc, t, pass, &mut nle, None);
+            B::rnea(build, model, ws, &q, &v, &no_acc, t, pass, &mut nle, None);
             let mut m = zeros::<P, N, N>();
-            crba_after(build, model, ws, m.as_mut_slice());
+            B::crba_after(build, model, ws, m.as_mut_slice());
             let mut rhs = SVector::<P, N>::from_fn(|i, _| a[i] - nle[i]);
-            let singular = solve(build, &mut m, &mut rhs);
+            let singular = B::solve(build, &mut m, &mut rhs);
             bad_outputs = bad(rhs.as_slice());
             for (l, o) in out.chunks_mut(width).take(rows.len()).enumerate() {
                 failed[l] = P::mask_lanes(singular)[l];
@@ -317,44 +319,70 @@ fn eval_n<P: Pack<L>, const L: usize, const N: usize>(model: &Model, ws: &mut Wo
     Found { singular: failed, inputs_finite: bad_inputs == 0, outputs_finite: bad_outputs == 0 }
 }
 
-/// `$f` in `$build`: the baseline `$base(args)`, or `$avx2`/`$avx512`, the same generic function
-/// compiled with the target feature (the kernel is inlined into it).
-macro_rules! in_build {
-    ($build:expr, $base:expr, $avx2:ident, $avx512:ident, ($($arg:expr),*)) => {{
-        #[cfg(target_arch = "x86_64")]
-        match $build {
-            // SAFETY: the builds other than Base are only chosen on CPUs with their features
-            // (PackMode::Avx2 and PackMode::Avx512 are only in force there).
-            Build::Avx2 => return unsafe { $avx2($($arg),*) },
-            Build::Avx512 => return unsafe { $avx512($($arg),*) },
-            Build::Base => {}
-        }
-        let _ = $build;
-        $base($($arg),*)
-    }};
-}
+/// Packs of four lanes ([`F64x4`]): their passes in the baseline build and the AVX2 one.
+struct Four;
 
-/// The kernel's passes for a pack `P`, each also compiled for AVX2 and for AVX-512.
+/// Packs of eight lanes ([`F64x8`]): their passes in the AVX-512 build only.
+struct Eight;
+
+/// The kernel's passes for packs `P`, in the builds those packs run in ([`Four`], [`Eight`]).
+/// Each build is the same generic function compiled with its target features (the kernel
+/// inlined into it). A pack type is compiled only in its own builds: the eight-lane kernel,
+/// whose operations are AVX-512 instructions, would never run in the AVX2 or baseline build.
 macro_rules! pass_builds {
-    ($(fn $name:ident<$($g:ident),*>($($a:ident: $t:ty),*) $(-> $r:ty)? = $kernel:path;)*) => {$(
-        #[allow(clippy::too_many_arguments)]
-        #[inline]
-        fn $name<P: Lane, $(const $g: usize),*>(build: Build, $($a: $t),*) $(-> $r)? {
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            #[allow(clippy::too_many_arguments)]
-            unsafe fn avx2<P: Lane, $(const $g: usize),*>($($a: $t),*) $(-> $r)? {
-                $kernel($($a),*)
-            }
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx512f,avx512vl")]
-            #[allow(clippy::too_many_arguments)]
-            unsafe fn avx512<P: Lane, $(const $g: usize),*>($($a: $t),*) $(-> $r)? {
-                $kernel($($a),*)
-            }
-            in_build!(build, $kernel, avx2, avx512, ($($a),*))
+    ($(fn $name:ident<$($g:ident),*>($($a:ident: $t:ty),*) $(-> $r:ty)? = $kernel:path;)*) => {
+        trait Passes<P: Lane> {
+            $(
+                #[allow(clippy::too_many_arguments)]
+                fn $name<$(const $g: usize),*>(build: Build, $($a: $t),*) $(-> $r)?;
+            )*
         }
-    )*};
+
+        impl<P: Lane> Passes<P> for Four {
+            $(
+                #[allow(clippy::too_many_arguments)]
+                #[inline]
+                fn $name<$(const $g: usize),*>(build: Build, $($a: $t),*) $(-> $r)? {
+                    #[cfg(target_arch = "x86_64")]
+                    #[target_feature(enable = "avx2")]
+                    #[allow(clippy::too_many_arguments)]
+                    unsafe fn avx2<P: Lane, $(const $g: usize),*>($($a: $t),*) $(-> $r)? {
+                        $kernel($($a),*)
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    if build == Build::Avx2 {
+                        // SAFETY: Build::Avx2 is only chosen on CPUs with AVX2 (PackMode::Avx2).
+                        return unsafe { avx2($($a),*) };
+                    }
+                    let _ = build;
+                    $kernel($($a),*)
+                }
+            )*
+        }
+
+        impl<P: Lane> Passes<P> for Eight {
+            $(
+                #[allow(clippy::too_many_arguments)]
+                #[inline]
+                fn $name<$(const $g: usize),*>(build: Build, $($a: $t),*) $(-> $r)? {
+                    #[cfg(target_arch = "x86_64")]
+                    #[target_feature(enable = "avx512f")]
+                    #[allow(clippy::too_many_arguments)]
+                    unsafe fn avx512<P: Lane, $(const $g: usize),*>($($a: $t),*) $(-> $r)? {
+                        $kernel($($a),*)
+                    }
+                    debug_assert!(build == Build::Avx512);
+                    let _ = build;
+                    // SAFETY: packs of eight only run on CPUs with AVX-512F (asserted by
+                    // eval_strided_uninit_wide, their only entry).
+                    #[cfg(target_arch = "x86_64")]
+                    return unsafe { avx512($($a),*) };
+                    #[cfg(not(target_arch = "x86_64"))]
+                    $kernel($($a),*)
+                }
+            )*
+        }
+    };
 }
 
 pass_builds! {
