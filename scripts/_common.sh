@@ -97,7 +97,7 @@ uw_install() {
   uw_phase "pip: upgrading pip and installing the build tool maturin" "seconds"
   "$PY" -m pip install --disable-pip-version-check -q --upgrade pip "maturin>=1.7,<2"
 
-  uw_phase "building the Rust core (cargo, release profile, into target/)" "3-4 min on 2 idle cores the first time (8 on a busy machine), seconds when up to date"
+  uw_phase "building the Rust core (cargo, release profile, into target/)" "5-6 min on 2 idle cores the first time (10 on a busy machine), seconds when up to date"
   local wheels=target/uwarm-wheels
   rm -rf "$wheels"
   "$PY" -m maturin build --release --interpreter "$PY" --out "$wheels"

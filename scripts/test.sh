@@ -25,7 +25,7 @@ else
   echo "   SKIPPED. To include it: sudo apt-get install -y chromium"
 fi
 
-uw_phase "cargo test (core crates; reuses the dependencies built above in target/)" "10-12 min on 2 cores to compile the test crates (the kernel in every pack build, for the unit tests; nothing else), then seconds"
+uw_phase "cargo test (core crates; reuses the dependencies built above in target/)" "11-15 min on 2 cores to compile the test crates (the kernel in every pack build, for the unit tests; nothing else), then seconds"
 # The whole workspace, so that features resolve exactly as in the wheel's build (the bindings
 # crate has no Rust tests): every dependency is reused, only the test binaries are compiled.
 cargo test --release --workspace
