@@ -215,7 +215,9 @@ fn time_wide(model: &Model) {
     let args = [Strided { data: &q, stride: 6 }, Strided { data: &v, stride: 6 }, Strided { data: &a, stride: 6 }];
     let n = std::env::var("STEP_PARTS_ITERS").ok().and_then(|k| k.parse().ok()).unwrap_or(100_000);
     let only = std::env::args().nth(2);
-    let (mut w4, mut w8) = (Workspace::<F64x4>::new(model), Workspace::<F64x8>::new(model));
+    let mut w4 = Workspace::<F64x4>::new(model);
+    // Made only where the CPU has AVX-512F: its zeros are AVX-512 instructions.
+    let mut w8 = None::<Workspace<F64x8>>;
     for (name, query) in [("id", Query::InverseDynamics), ("mm", Query::MassMatrix), ("fd", Query::ForwardDynamics), ("bd", Query::Breakdown)] {
         if only.as_deref().is_some_and(|o| o != name) {
             continue;
@@ -233,8 +235,9 @@ fn time_wide(model: &Model) {
             println!("no AVX-512 on this CPU");
             return;
         }
+        let w8 = w8.get_or_insert_with(|| Workspace::new(model));
         time(&format!("{name}: 8 rows, 1 pack of 8 (avx512)"), n, || {
-            black_box(pack::eval_strided_uninit_wide(model, &mut w8, query, black_box(args), 0, 8, 25.0, &mut out));
+            black_box(pack::eval_strided_uninit_wide(model, w8, query, black_box(args), 0, 8, 25.0, &mut out));
         });
         let eight: Vec<u64> = out.iter().map(|x| unsafe { x.assume_init() }.to_bits()).collect();
         assert_eq!(four, eight, "{name}: the pack of eight differs from the packs of four");
