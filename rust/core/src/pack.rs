@@ -2,15 +2,13 @@
 //! packs of lanes): inverse dynamics (whole or split by effect), the mass matrix and forward
 //! dynamics of up to four states at once, or eight on CPUs with AVX-512F
 //! ([`eval_strided_uninit_wide`]), each row equal bit for bit to the f64 function on that row
-//! (the same generic kernel, lane by lane). In [`PackMode::Avx2`] the packs of four run in the
+//! (the same generic kernel, lane by lane). In [`crate::sim::PackMode::Avx2`] the packs of four run in the
 //! AVX2 build. Rows are validated by the caller (finite, length dof; the temperature finite).
 
 use crate::kernel::{self, Pass, Workspace};
 use crate::model::Model;
 use crate::scalar::{zeros, F64x4, F64x8, Lane, Pack, LANES, WIDE_LANES};
 use crate::sim::pack_mode;
-#[allow(unused_imports)] // for the docs
-use crate::sim::PackMode;
 use nalgebra::{SMatrix, SVector};
 use std::mem::MaybeUninit;
 
@@ -91,9 +89,9 @@ pub fn eval_strided_uninit(model: &Model, ws: &mut Workspace<F64x4>, query: Quer
 
 /// [`eval_strided_uninit`] for 1 to [`WIDE_LANES`] rows as one pack of eight lanes ([`F64x8`],
 /// one AVX-512 register per value), in the AVX-512 build: the batched analysis in
-/// [`PackMode::Avx512`]. The same values bit for bit: each lane is the same operations as in a
+/// [`crate::sim::PackMode::Avx512`]. The same values bit for bit: each lane is the same operations as in a
 /// pack of four and as the f64 function. Panics on a CPU without AVX-512F (where
-/// [`PackMode::Avx512`] is never in force), whatever the pack mode: its instructions would fault.
+/// [`crate::sim::PackMode::Avx512`] is never in force), whatever the pack mode: its instructions would fault.
 #[allow(clippy::too_many_arguments)]
 pub fn eval_strided_uninit_wide(model: &Model, ws: &mut Workspace<F64x8>, query: Query, args: [Strided<'_>; 3], r0: usize, k: usize, temperature: f64, out: &mut [MaybeUninit<f64>]) -> Found {
     assert!((1..=WIDE_LANES).contains(&k), "pack::eval: 1 to {WIDE_LANES} rows");
